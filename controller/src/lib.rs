@@ -1,0 +1,29 @@
+//! # marc-controller: the control cycle robot firmware links
+//!
+//! `#![no_std]`, no allocation, no clock, no global state. This crate will hold the control
+//! cycle of `../shared/DESIGN.md` (bundle loading, observation builders, fixed-size policies, the
+//! phase machine and the QP safety filter). Today it provides the robot model the cycle runs on:
+//! the shipped arms, built from the `const` specs of [`marc_ik`].
+#![no_std]
+#![deny(unsafe_code)]
+#![warn(missing_docs)]
+
+pub use marc_ik as ik;
+
+use marc_ik::{ArmModel, ModelError, Real};
+
+/// The two arms of the shipped robot, built from the firmware's `const` specs.
+#[derive(Clone, Debug)]
+pub struct RobotArms<T: Real> {
+    /// Left arm (+y side).
+    pub left: ArmModel<T>,
+    /// Right arm (-y side).
+    pub right: ArmModel<T>,
+}
+
+impl<T: Real> RobotArms<T> {
+    /// Builds and checks both arm models of the shipped robot.
+    pub fn shipped() -> Result<Self, ModelError> {
+        Ok(Self { left: ArmModel::new(&marc_ik::LEFT_ARM)?, right: ArmModel::new(&marc_ik::RIGHT_ARM)? })
+    }
+}

@@ -1,0 +1,146 @@
+//! The straight-line Cartesian approach ("the last 10 cm"): pose interpolation from the current
+//! pose to a target, solved into joint waypoints on one branch, continuous in the arm angle.
+
+use core::fmt;
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::IkError;
+use crate::model::{ArmModel, ToolFrame};
+use crate::pose::{self, Pose};
+use crate::real::{self, Real};
+use crate::spec::ARM_DOF;
+use crate::srs::{Branch, SwivelSolver};
+
+/// Why a Cartesian line could not be followed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum PathError {
+    /// The waypoint buffer has no room for a single waypoint.
+    EmptyBuffer,
+    /// The start configuration, the target or the step bound is not finite.
+    NonFiniteInput,
+    /// Waypoint `index` (0-based) has no solution on the start branch.
+    Waypoint {
+        /// Index of the failing waypoint in the output buffer.
+        index: usize,
+        /// Why it failed.
+        cause: IkError,
+    },
+    /// Between waypoint `index - 1` (or the start) and `index` a joint moves more than the
+    /// allowed step: the line crosses a place where this branch cannot follow it smoothly.
+    Discontinuous {
+        /// Index of the waypoint after the jump.
+        index: usize,
+    },
+}
+
+impl fmt::Display for PathError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::EmptyBuffer => f.write_str("the waypoint buffer is empty"),
+            Self::NonFiniteInput => f.write_str("start, target or step bound is not finite"),
+            Self::Waypoint { index, cause } => write!(f, "waypoint {index}: {cause}"),
+            Self::Discontinuous { index } => {
+                write!(f, "waypoint {index}: a joint jumps more than the allowed step")
+            }
+        }
+    }
+}
+
+impl core::error::Error for PathError {}
+
+/// Axis (unit) and angle (rad, in [0, π]) of rotation `m`.
+fn axis_angle<T: Real>(m: &Matrix3<T>) -> (Vector3<T>, T) {
+    let half = T::one() / (T::one() + T::one());
+    let v = Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]) * half;
+    let s = v.norm();
+    let c = (m.trace() - T::one()) * half;
+    let angle = real::atan2(s, c);
+    let tiny = T::EPSILON * T::of(1e3);
+    if s > tiny {
+        return (v / s, angle);
+    }
+    if c > T::zero() {
+        return (Vector3::z(), T::zero());
+    }
+    // Half a turn: (M + I) / 2 = k kᵀ; take the best-conditioned column.
+    let sym = (m + Matrix3::identity()) * half;
+    let mut best = 0;
+    for i in 1..3 {
+        if sym[(i, i)] > sym[(best, best)] {
+            best = i;
+        }
+    }
+    let col = sym.column(best).into_owned();
+    let n = col.norm();
+    if n > T::zero() { (col / n, angle) } else { (Vector3::z(), angle) }
+}
+
+/// Interpolates the pose a fraction `s` (0..=1) of the way from `a` to `b`: position linearly,
+/// rotation along the geodesic (constant angular velocity about a fixed axis).
+pub fn interpolate_pose<T: Real>(a: &Pose<T>, b: &Pose<T>, s: T) -> Pose<T> {
+    let ra = a.rotation.matrix();
+    let rel = ra.transpose() * b.rotation.matrix();
+    let (k, angle) = axis_angle(&rel);
+    let r = ra * pose::rot_axis(&k, angle * s);
+    let p = a.translation.vector + (b.translation.vector - a.translation.vector) * s;
+    pose::pose(r, p)
+}
+
+/// Solves the straight Cartesian line from `q_start`'s pose of `frame` to `target` into
+/// `waypoints.len()` joint configurations, evenly spaced along the line; the last one reaches
+/// `target`. Every waypoint stays on `q_start`'s branch; the arm angle starts at `q_start`'s and
+/// only moves when the limits force it (to the nearest feasible value). A joint moving more than
+/// `max_joint_step` (rad) between consecutive waypoints is refused as
+/// [`PathError::Discontinuous`]. Returns the number of waypoints written.
+pub fn cartesian_line<T: Real>(
+    arm: &ArmModel<T>,
+    q_start: &[T; ARM_DOF],
+    target: &Pose<T>,
+    frame: ToolFrame,
+    max_joint_step: T,
+    waypoints: &mut [[T; ARM_DOF]],
+) -> Result<usize, PathError> {
+    let n = waypoints.len();
+    if n == 0 {
+        return Err(PathError::EmptyBuffer);
+    }
+    if !(q_start.iter().all(|&x| real::is_finite(x))
+        && pose::pose_is_finite(target)
+        && real::is_finite(max_joint_step))
+    {
+        return Err(PathError::NonFiniteInput);
+    }
+    let start = arm.forward(q_start, frame);
+    let branch = Branch::of(q_start);
+    let mut psi = arm.arm_angle(q_start).map_err(|_| PathError::NonFiniteInput)?;
+    let mut previous = *q_start;
+    let count = T::of(n as f64);
+    for (index, out) in waypoints.iter_mut().enumerate() {
+        let s = T::of((index + 1) as f64) / count;
+        let pose_k = if index + 1 == n { *target } else { interpolate_pose(&start, target, s) };
+        let fail = |cause| PathError::Waypoint { index, cause };
+        let solver = SwivelSolver::new(arm, &pose_k, frame).map_err(fail)?;
+        let mut sol = solver.solve_with_hint(psi, branch, Some(&previous)).map_err(fail)?;
+        if !sol.within_limits {
+            let set = solver.feasible_psi(branch);
+            let (nearest, (lo, hi)) = set.nearest(psi).ok_or(fail(IkError::OutsideJointLimits))?;
+            let inset = T::EPSILON * T::of(1e4);
+            let clamped =
+                if hi - lo > inset + inset { real::clamp(nearest, lo + inset, hi - inset) } else { nearest };
+            sol = solver.solve_with_hint(clamped, branch, Some(&previous)).map_err(fail)?;
+            if !sol.within_limits {
+                return Err(fail(IkError::OutsideJointLimits));
+            }
+            psi = clamped;
+        }
+        let jump = sol.q.iter().zip(previous.iter()).any(|(&a, &b)| real::abs(a - b) > max_joint_step);
+        if jump {
+            return Err(PathError::Discontinuous { index });
+        }
+        *out = sol.q;
+        previous = sol.q;
+    }
+    Ok(n)
+}

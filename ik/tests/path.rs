@@ -1,0 +1,83 @@
+//! The straight-line approach of the last 10 cm: waypoints on one branch, continuous, on the line.
+
+mod common;
+
+use common::{Rng, left, pose_error};
+use marc_ik::{ARM_DOF, Branch, PathError, ToolFrame, cartesian_line, path::interpolate_pose, pose};
+use nalgebra::Vector3;
+
+#[test]
+fn ten_centimetre_approach_stays_on_the_line_and_branch() {
+    let arm = left::<f64>();
+    let mut rng = Rng::new(0x9A7B_0001);
+    let mut completed = 0;
+    for _ in 0..500 {
+        let q0: [f64; ARM_DOF] = rng.config(&arm);
+        if [q0[1], q0[3], q0[5]].iter().any(|x| x.sin().abs() < 0.2) {
+            continue;
+        }
+        let start = arm.forward(&q0, ToolFrame::Fingertips);
+        // 10 cm straight along the gripper's approach axis (its z), a small rotation on the way.
+        let dir = start.rotation.matrix() * Vector3::z();
+        let target =
+            pose::pose(start.rotation.matrix() * pose::rot_z(0.2), start.translation.vector + dir * 0.10);
+        let mut wp = [[0.0; ARM_DOF]; 20];
+        match cartesian_line(&arm, &q0, &target, ToolFrame::Fingertips, 0.25, &mut wp) {
+            Ok(n) => {
+                assert_eq!(n, 20);
+                completed += 1;
+                let mut prev = q0;
+                for (k, q) in wp.iter().enumerate() {
+                    assert!(arm.within_limits(q));
+                    assert_eq!(Branch::of(q), Branch::of(&q0));
+                    assert!(q.iter().zip(prev.iter()).all(|(a, b)| (a - b).abs() <= 0.25));
+                    let expected = interpolate_pose(&start, &target, (k + 1) as f64 / 20.0);
+                    let (dp, dr) = pose_error(&arm.forward(q, ToolFrame::Fingertips), &expected);
+                    assert!(dp < 1e-9 && dr < 1e-9, "waypoint {k}: {dp} {dr}");
+                    // On the straight line from start to target.
+                    let p =
+                        arm.forward(q, ToolFrame::Fingertips).translation.vector - start.translation.vector;
+                    assert!((p - dir * p.dot(&dir)).norm() < 1e-9);
+                    prev = *q;
+                }
+                let (dp, dr) = pose_error(&arm.forward(&wp[19], ToolFrame::Fingertips), &target);
+                assert!(dp < 1e-12 && dr < 1e-12);
+            }
+            Err(PathError::Waypoint { .. } | PathError::Discontinuous { .. }) => {}
+            Err(e) => panic!("unexpected {e}"),
+        }
+    }
+    println!("{completed} approaches completed");
+    assert!(completed > 200);
+}
+
+#[test]
+fn path_errors_are_reported() {
+    let arm = left::<f64>();
+    let q0 = [0.1, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0];
+    let start = arm.forward(&q0, ToolFrame::Flange);
+    let mut empty: [[f64; ARM_DOF]; 0] = [];
+    assert_eq!(
+        cartesian_line(&arm, &q0, &start, ToolFrame::Flange, 0.1, &mut empty),
+        Err(PathError::EmptyBuffer)
+    );
+    let far = pose::pose(*start.rotation.matrix(), start.translation.vector + Vector3::new(5.0, 0.0, 0.0));
+    let mut wp = [[0.0; ARM_DOF]; 10];
+    assert!(matches!(
+        cartesian_line(&arm, &q0, &far, ToolFrame::Flange, 0.1, &mut wp),
+        Err(PathError::Waypoint { cause: marc_ik::IkError::Unreachable, .. })
+    ));
+    let mut nan_q = q0;
+    nan_q[2] = f64::NAN;
+    assert_eq!(
+        cartesian_line(&arm, &nan_q, &start, ToolFrame::Flange, 0.1, &mut wp),
+        Err(PathError::NonFiniteInput)
+    );
+    // A half turn of the wrist in one waypoint is a jump.
+    let turned = pose::pose(start.rotation.matrix() * pose::rot_z(3.0), start.translation.vector);
+    let mut one = [[0.0; ARM_DOF]; 1];
+    assert!(matches!(
+        cartesian_line(&arm, &q0, &turned, ToolFrame::Flange, 0.1, &mut one),
+        Err(PathError::Discontinuous { index: 0 } | PathError::Waypoint { index: 0, .. })
+    ));
+}
