@@ -100,6 +100,10 @@ pub struct ArmModel<T: Real> {
     /// sign_i: canonical θi = sign_i · q_i.
     pub(crate) sign: [T; ARM_DOF],
     pub(crate) dims: SrsDimensions<T>,
+    /// Limits of the canonical angles θi = sign_i · q_i: `[lo, hi]`, rad.
+    pub(crate) canonical_limits: [[T; 2]; ARM_DOF],
+    /// `(sin, cos)` of `canonical_limits`, precomputed for the ψ-interval roots.
+    pub(crate) canonical_limit_sin_cos: [[(T, T); 2]; ARM_DOF],
     /// Canonical wrist frame (at W, axes of C) → flange. Its translation is W → flange origin.
     pub(crate) wrist_to_flange: Pose<T>,
 }
@@ -124,6 +128,15 @@ fn closest_points(
 fn point_line_distance(x: &Vector3<f64>, p: &Vector3<f64>, u: &Vector3<f64>) -> f64 {
     let w = x - p;
     (w - u * w.dot(u)).norm()
+}
+
+/// Limits `(lo, hi)` of canonical joint `i` (θ = sign · q), f64.
+fn canonical_limits(spec: &ArmSpec, srs: &Srs64, i: usize) -> (f64, f64) {
+    let (a, b) = match (spec.joints.get(i), srs.sign.get(i)) {
+        (Some(j), Some(&s)) => (s * j.lower, s * j.upper),
+        _ => (0.0, 0.0),
+    };
+    if a < b { (a, b) } else { (b, a) }
 }
 
 fn spec_is_finite(f: &FrameSpec) -> bool {
@@ -160,6 +173,14 @@ impl<T: Real> ArmModel<T> {
                 d_ew: t(srs.d_ew),
                 d_wf: t(srs.d_wf),
             },
+            canonical_limits: core::array::from_fn(|i| {
+                let (lo, hi) = canonical_limits(spec, srs, i);
+                [t(lo), t(hi)]
+            }),
+            canonical_limit_sin_cos: core::array::from_fn(|i| {
+                let (lo, hi) = canonical_limits(spec, srs, i);
+                [(t(libm::sin(lo)), t(libm::cos(lo))), (t(libm::sin(hi)), t(libm::cos(hi)))]
+            }),
             wrist_to_flange: pose::convert_pose(&srs.wrist_to_flange),
         }
     }

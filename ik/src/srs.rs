@@ -387,74 +387,89 @@ impl<'m, T: Real> SwivelSolver<'m, T> {
 
     /// The arm angles (rad) at which `branch` keeps every joint within its limits, in closed form.
     pub fn feasible_psi(&self, branch: Branch) -> PsiIntervals<T> {
-        let arm = self.arm;
-        let t = self.terms(branch);
-        let q4 = arm.sign[3] * t.theta4;
-        if !(q4 >= arm.lower[3] && q4 <= arm.upper[3]) {
-            return PsiIntervals::empty();
-        }
-        let mut set = PsiIntervals::full();
-        for &(j, wrist, f) in PSI_JOINTS.iter() {
-            let (a, b, c) = if wrist { (&t.aw, &t.bw, &t.cw) } else { (&t.as_, &t.bs, &t.cs) };
-            let sigma =
-                if wrist { branch.wrist::<T>() * arm.sign[5] } else { branch.shoulder::<T>() * arm.sign[1] };
-            let joint = self.joint_intervals(j, sigma, f, a, b, c);
-            set = set.intersect(&joint);
-            if set.is_empty() {
-                break;
-            }
-        }
-        set
+        let elbow = self.elbow_feasibility(branch.elbow::<T>() > T::zero());
+        elbow.branch(self.arm, branch)
     }
 
-    /// Allowed ψ of one canonical joint `j`.
+    /// The feasible ψ sets of all eight branches (index = [`Branch::index`]). Cheaper than eight
+    /// [`feasible_psi`](Self::feasible_psi) calls: the roots and classifications are shared by
+    /// the four branches of each elbow sign.
+    pub fn feasible_psi_all(&self) -> [PsiIntervals<T>; 8] {
+        let up = self.elbow_feasibility(true);
+        let down = self.elbow_feasibility(false);
+        Branch::ALL.map(|b| {
+            if b.elbow::<T>() > T::zero() { up.branch(self.arm, b) } else { down.branch(self.arm, b) }
+        })
+    }
+
+    /// Allowed ψ per side (shoulder joints 1-3, wrist joints 5-7) and per sign of the middle joint
+    /// of that side, for one elbow sign.
+    fn elbow_feasibility(&self, elbow_positive: bool) -> ElbowFeasibility<T> {
+        let arm = self.arm;
+        let t = if elbow_positive { &self.elbow[0] } else { &self.elbow[1] };
+        let q4 = arm.sign[3] * t.theta4;
+        let mut out = ElbowFeasibility {
+            elbow_ok: q4 >= arm.lower[3] && q4 <= arm.upper[3],
+            shoulder: [PsiIntervals::full(); 2],
+            wrist: [PsiIntervals::full(); 2],
+        };
+        if !out.elbow_ok {
+            return out;
+        }
+        for &(j, wrist, f) in PSI_JOINTS.iter() {
+            let (a, b, c) = if wrist { (&t.aw, &t.bw, &t.cw) } else { (&t.as_, &t.bs, &t.cs) };
+            let pair = self.joint_intervals(j, f, a, b, c);
+            let side = if wrist { &mut out.wrist } else { &mut out.shoulder };
+            for (s, p) in side.iter_mut().zip(pair.iter()) {
+                *s = s.intersect(p);
+            }
+        }
+        out
+    }
+
+    /// Allowed ψ of canonical joint `j`, for σ = +1 (index 0) and σ = −1 (index 1), where σ is
+    /// the canonical sign of the middle joint (θ2 or θ6) of its side. σ flips both arguments of
+    /// the tan-type `atan2` (θ moves by π) and the sign of the cos-type angle, but not the roots:
+    /// one set of roots and one evaluation per sub-interval serve both.
     fn joint_intervals(
         &self,
         j: usize,
-        sigma: T,
         f: JointFunction,
         a: &Matrix3<T>,
         b: &Matrix3<T>,
         c: &Matrix3<T>,
-    ) -> PsiIntervals<T> {
+    ) -> [PsiIntervals<T>; 2] {
         let arm = self.arm;
-        let s = arm.sign[j];
-        // Limits on the canonical angle θ = s · q.
-        let (l0, l1) = (s * arm.lower[j], s * arm.upper[j]);
-        let (lo, hi) = if l0 < l1 { (l0, l1) } else { (l1, l0) };
+        let [lo, hi] = arm.canonical_limits[j];
+        let [(sin_lo, cos_lo), (sin_hi, cos_hi)] = arm.canonical_limit_sin_cos[j];
         let mut points = [T::zero(); 6];
         points[0] = -T::pi();
         let mut n = 1;
         let mut roots = [T::zero(); 2];
+        let mut add_roots = |k: [T; 3], points: &mut [T; 6]| {
+            let m = sinusoid_roots(k[0], k[1], k[2], &mut roots);
+            for &r in roots.iter().take(m) {
+                if let Some(p) = points.get_mut(n) {
+                    *p = r;
+                    n += 1;
+                }
+            }
+        };
         let value: [[T; 3]; 2] = match f {
             JointFunction::Tan { n: ni, d: di, d_sign } => {
                 let ds = if d_sign < 0 { -T::one() } else { T::one() };
                 let num = entry(a, b, c, ni);
                 let den = entry(a, b, c, di).map(|x| x * ds);
-                for limit in [lo, hi] {
-                    // θ = limit  ⇔  N cos(limit) − D sin(limit) = 0 (on the right half-line).
-                    let (sl, cl) = (real::sin(limit), real::cos(limit));
-                    let k: [T; 3] = [0, 1, 2].map(|i| num[i] * cl - den[i] * sl);
-                    let m = sinusoid_roots(k[0], k[1], k[2], &mut roots);
-                    for &r in roots.iter().take(m) {
-                        if let Some(p) = points.get_mut(n) {
-                            *p = r;
-                            n += 1;
-                        }
-                    }
+                // θ = limit  ⇔  N cos(limit) − D sin(limit) = 0 (on one of the two half-lines).
+                for (sl, cl) in [(sin_lo, cos_lo), (sin_hi, cos_hi)] {
+                    add_roots([0, 1, 2].map(|i| num[i] * cl - den[i] * sl), &mut points);
                 }
                 [num, den]
             }
             JointFunction::Cos { e } => {
                 let x = entry(a, b, c, e);
-                for limit in [lo, hi] {
-                    let m = sinusoid_roots(x[0], x[1], x[2] - real::cos(limit), &mut roots);
-                    for &r in roots.iter().take(m) {
-                        if let Some(p) = points.get_mut(n) {
-                            *p = r;
-                            n += 1;
-                        }
-                    }
+                for cl in [cos_lo, cos_hi] {
+                    add_roots([x[0], x[1], x[2] - cl], &mut points);
                 }
                 [x, [T::zero(); 3]]
             }
@@ -466,7 +481,7 @@ impl<'m, T: Real> SwivelSolver<'m, T> {
         let pts = points.get_mut(..n).unwrap_or(&mut []);
         insertion_sort(pts);
         let half = T::one() / (T::one() + T::one());
-        let mut out = PsiIntervals::empty();
+        let mut out = [PsiIntervals::empty(); 2];
         for w in pts.windows(2) {
             let (p0, p1) = (w[0], w[1]);
             if !(p1 > p0) {
@@ -474,17 +489,48 @@ impl<'m, T: Real> SwivelSolver<'m, T> {
             }
             let mid = (p0 + p1) * half;
             let (sm, cm) = (real::sin(mid), real::cos(mid));
-            let theta = match f {
+            let (theta_pos, theta_neg) = match f {
                 JointFunction::Tan { .. } => {
-                    real::atan2(sigma * eval(&value[0], sm, cm), sigma * eval(&value[1], sm, cm))
+                    let th = real::atan2(eval(&value[0], sm, cm), eval(&value[1], sm, cm));
+                    // atan2(−y, −x) = θ ∓ π, to rounding (the classification only needs that).
+                    (th, if th > T::zero() { th - T::pi() } else { th + T::pi() })
                 }
-                JointFunction::Cos { .. } => sigma * real::acos_clamped(eval(&value[0], sm, cm)),
+                JointFunction::Cos { .. } => {
+                    let th = real::acos_clamped(eval(&value[0], sm, cm));
+                    (th, -th)
+                }
             };
-            if theta >= lo && theta <= hi {
-                out.push(p0, p1);
+            for (o, th) in out.iter_mut().zip([theta_pos, theta_neg]) {
+                if th >= lo && th <= hi {
+                    o.push(p0, p1);
+                }
             }
         }
         out
+    }
+}
+
+/// Allowed ψ of both sides of the arm for one elbow sign (see
+/// [`SwivelSolver::elbow_feasibility`]).
+#[derive(Clone, Copy, Debug)]
+struct ElbowFeasibility<T> {
+    /// θ4 of this elbow sign is within its limits.
+    elbow_ok: bool,
+    /// Joints 1-3, for canonical sign(θ2) = +1 (index 0) and −1 (index 1).
+    shoulder: [PsiIntervals<T>; 2],
+    /// Joints 5-7, for canonical sign(θ6) = +1 and −1.
+    wrist: [PsiIntervals<T>; 2],
+}
+
+impl<T: Real> ElbowFeasibility<T> {
+    fn branch(&self, arm: &ArmModel<T>, branch: Branch) -> PsiIntervals<T> {
+        if !self.elbow_ok {
+            return PsiIntervals::empty();
+        }
+        let index = |s: T| if s > T::zero() { 0 } else { 1 };
+        let s = index(branch.shoulder::<T>() * arm.sign[1]);
+        let w = index(branch.wrist::<T>() * arm.sign[5]);
+        self.shoulder[s].intersect(&self.wrist[w])
     }
 }
 
@@ -559,21 +605,33 @@ impl<T: Real> ArmModel<T> {
         let distance = |q: &[T; ARM_DOF]| {
             q.iter().zip(q_current.iter()).fold(T::zero(), |acc, (&a, &b)| acc + (a - b) * (a - b))
         };
-        let mut best: Option<(T, Solution<T>)> = None;
-        // The own branch first: it is usually the answer and then prunes the other seven.
-        let order = Branch::ALL.map(|b| Branch(b.0 ^ own.0));
-        for branch in order {
-            let flipped = branch.0 ^ own.0;
+        // Lower bound of each branch's distance; visit in increasing order (the own branch, bound
+        // 0, first: it is usually the answer and then prunes the other seven).
+        let mut order = Branch::ALL.map(|b| {
+            let flipped = b.0 ^ own.0;
             let mut bound = T::zero();
             for (bit, j) in [(1u8, 1usize), (2, 3), (4, 5)] {
                 if flipped & bit != 0 {
                     bound += q_current[j] * q_current[j];
                 }
             }
-            if best.is_some_and(|(d, _)| bound >= d) {
-                continue;
+            (bound, b)
+        });
+        for i in 1..order.len() {
+            let mut j = i;
+            while j > 0 && order[j - 1].0 > order[j].0 {
+                order.swap(j - 1, j);
+                j -= 1;
             }
-            let Some(sol) = self.nearest_on_branch(&solver, branch, psi0, q_current)? else {
+        }
+        let mut feasibility: [Option<ElbowFeasibility<T>>; 2] = [None, None];
+        let mut best: Option<(T, Solution<T>)> = None;
+        for (bound, branch) in order {
+            if best.is_some_and(|(d, _)| bound >= d) {
+                break;
+            }
+            let Some(sol) = self.nearest_on_branch(&solver, branch, psi0, q_current, &mut feasibility)?
+            else {
                 continue;
             };
             let d = distance(&sol.q);
@@ -590,12 +648,16 @@ impl<T: Real> ArmModel<T> {
         branch: Branch,
         psi0: T,
         hint: &[T; ARM_DOF],
+        feasibility: &mut [Option<ElbowFeasibility<T>>; 2],
     ) -> Result<Option<Solution<T>>, IkError> {
         let direct = solver.solve_with_hint(psi0, branch, Some(hint))?;
         if direct.within_limits {
             return Ok(Some(direct));
         }
-        let set = solver.feasible_psi(branch);
+        let up = branch.elbow::<T>() > T::zero();
+        let slot = if up { &mut feasibility[0] } else { &mut feasibility[1] };
+        let elbow = *slot.get_or_insert_with(|| solver.elbow_feasibility(up));
+        let set = elbow.branch(self, branch);
         let Some((psi, (lo, hi))) = set.nearest(psi0) else {
             return Ok(None);
         };

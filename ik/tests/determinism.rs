@@ -41,7 +41,7 @@ fn digest<T: Real>(arm: &ArmModel<T>, to_bytes: impl Fn(T) -> Vec<u8>) -> u64 {
 /// Recompute with `cargo test -p marc-ik --test determinism -- --nocapture` after an intended
 /// change to the numerics, and say why in the commit.
 const GOLDEN_F64: u64 = 0x4612_da56_f261_0c71;
-const GOLDEN_F32: u64 = 0x4da6_ba67_cc81_8f44;
+const GOLDEN_F32: u64 = 0xea63_5460_112c_fd78;
 
 #[test]
 fn golden_hash_f64() {
