@@ -1,1 +1,52 @@
-fn main() {}
+//! `marc`: the MARC command line. One subcommand per job; each lives in `commands/`.
+//!
+//! - `marc robot`: load and check the robot URDF, print both arms (SRS dimensions, limits) and
+//!   compare them with the firmware's `const` copies.
+//! - `marc fk`: forward kinematics of one arm.
+//! - `marc ik`: closed-form inverse kinematics of one arm: the nearest in-limit solution, all
+//!   eight branches and their feasible arm-angle intervals.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod commands;
+
+/// MARC: deterministic multi-agent controller runtime for a two-arm construction robot.
+#[derive(Debug, Parser)]
+#[command(name = "marc", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Load and check the robot URDF and print its arms.
+    Robot {
+        /// URDF file (default: the shipped sim-harness/assets/marc_robot.urdf).
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+    },
+    /// Forward kinematics: the pose of a tool frame for given joint values.
+    Fk(commands::kinematics::FkArgs),
+    /// Inverse kinematics: the nearest in-limit configuration reaching a pose.
+    Ik(commands::kinematics::IkArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Robot { urdf } => commands::robot::run(urdf.as_deref()),
+        Command::Fk(args) => commands::kinematics::fk(&args),
+        Command::Ik(args) => commands::kinematics::ik(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -72,7 +72,7 @@ impl Link {
 /// The SRS constants of the arm, m. The solver's formulas use these.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SrsDimensions<T> {
-    /// Arm base (joint 1 origin) to shoulder centre S.
+    /// Arm base (the origin of the link joint 1 is mounted on) to shoulder centre S.
     pub d_bs: T,
     /// Shoulder centre S to elbow centre E.
     pub d_se: T,
@@ -498,7 +498,7 @@ impl Chain64 {
         Ok(Srs64 {
             base_to_canonical,
             sign,
-            d_bs: (s - point[0]).norm(),
+            d_bs: (s - self.mount.translation.vector).norm(),
             d_se,
             d_ew,
             d_wf: wrist_to_flange.translation.vector.norm(),

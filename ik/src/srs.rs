@@ -67,6 +67,16 @@ impl Branch {
     }
 }
 
+impl core::fmt::Display for Branch {
+    /// The signs of q2, q4, q6, e.g. `+-+`.
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        for bit in [1u8, 2, 4] {
+            f.write_str(if self.0 & bit == 0 { "+" } else { "-" })?;
+        }
+        Ok(())
+    }
+}
+
 fn sign_bit<T: Real>(bit: u8) -> T {
     if bit == 0 { T::one() } else { -T::one() }
 }

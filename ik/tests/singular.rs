@@ -119,3 +119,14 @@ fn non_finite_inputs_are_errors() {
         Some(IkError::NonFiniteInput)
     );
 }
+
+#[test]
+fn shipped_arm_dimensions_are_the_iiwa14s() {
+    for arm in [left::<f64>(), common::right::<f64>()] {
+        let d = arm.dimensions();
+        assert!((d.d_bs - 0.360).abs() < 1e-12, "d_bs {}", d.d_bs);
+        assert!((d.d_se - 0.420).abs() < 1e-12);
+        assert!((d.d_ew - 0.400).abs() < 1e-12);
+        assert!((d.d_wf - 0.126).abs() < 1e-12);
+    }
+}

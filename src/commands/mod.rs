@@ -1,0 +1,4 @@
+//! The subcommands. Each returns `Err(message)` for the user; `main` prints it and exits 1.
+
+pub mod kinematics;
+pub mod robot;

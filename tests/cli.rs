@@ -1,0 +1,63 @@
+//! End to end: the `marc` binary loads the shipped robot and solves IK from the command line.
+
+use std::process::Command;
+
+fn marc(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_marc")).args(args).output().expect("run marc");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn robot_command_checks_the_shipped_urdf_against_the_firmware_arms() {
+    let (ok, out, err) = marc(&["robot"]);
+    assert!(ok, "{err}");
+    assert_eq!(out.matches("SRS check passed").count(), 2, "{out}");
+    assert_eq!(out.matches("firmware const copy differs by 0.0e0 m / 0.0e0 rad").count(), 2, "{out}");
+    assert!(out.contains("d_bs 0.3600 m, d_se 0.4200 m, d_ew 0.4000 m, d_wf 0.1260 m"), "{out}");
+    assert_eq!(out.matches("steer '").count(), 4, "{out}");
+}
+
+#[test]
+fn robot_command_refuses_a_broken_urdf_naming_the_joint() {
+    let text = std::fs::read_to_string(marc_sim::robot::shipped_urdf_path()).expect("shipped urdf");
+    let broken = text.replacen(
+        "<joint name=\"left_joint_4\" type=\"revolute\">",
+        "<joint name=\"left_joint_4\" type=\"fixed\">",
+        1,
+    );
+    assert_ne!(broken, text, "the edit must apply");
+    let dir = std::env::temp_dir().join(format!("marc-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("broken.urdf");
+    std::fs::write(&path, broken).expect("write");
+    let (ok, _, err) = marc(&["robot", "--urdf", path.to_str().expect("utf-8 path")]);
+    assert!(!ok);
+    assert!(err.contains("left_joint_4"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn ik_command_reaches_a_table_point_and_fk_agrees() {
+    let (ok, out, err) = marc(&["ik", "--arm", "right", "--xyz", "0.75,-0.05,0.85"]);
+    assert!(ok, "{err}");
+    let line = out.lines().find(|l| l.trim_start().starts_with("q = ")).expect("a solution line");
+    let q = line.trim_start().trim_start_matches("q = ").split_whitespace().next().expect("values");
+    assert!(out.contains("pose error"), "{out}");
+    let (ok, fk, err) = marc(&["fk", "--arm", "right", "--q", q]);
+    assert!(ok, "{err}");
+    assert!(fk.contains("xyz (0.750000, -0.050000, 0.850000) m"), "{fk}");
+}
+
+#[test]
+fn ik_command_reports_unreachable_targets() {
+    let (ok, _, err) = marc(&["ik", "--xyz", "3,0,1"]);
+    assert!(!ok);
+    assert!(err.contains("out of the arm's reach"), "{err}");
+    let (ok, _, err) = marc(&["fk", "--q", "1,2,3"]);
+    assert!(!ok);
+    assert!(err.contains("expected 7 joint values"), "{err}");
+}
