@@ -80,6 +80,12 @@ impl fmt::Display for ModelError {
 impl core::error::Error for ModelError {}
 
 /// Why inverse kinematics gave no configuration.
+///
+/// There is no "singular" error: at the singular poses (θ2 = 0 or θ6 = 0, where only θ1 + θ3 or
+/// θ5 + θ7 is defined; the stretched elbow; the wrist centre on the joint-1 axis, where the arm
+/// angle's reference plane is undefined) the solver returns correct configurations under a stated
+/// convention (see [`crate::srs`]). A Cartesian line that crosses a singularity and makes a joint
+/// jump is refused as [`PathError::Discontinuous`](crate::PathError::Discontinuous).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum IkError {
@@ -90,9 +96,6 @@ pub enum IkError {
     Unreachable,
     /// Solutions exist, but none within the joint limits (for this branch, arm angle or for all).
     OutsideJointLimits,
-    /// The target sits on a singularity where the requested quantity is undefined (for example
-    /// the arm angle of a path whose wrist passes through the shoulder axis discontinuously).
-    Singular,
 }
 
 impl fmt::Display for IkError {
@@ -101,7 +104,6 @@ impl fmt::Display for IkError {
             Self::NonFiniteInput => "input contains NaN or infinity",
             Self::Unreachable => "target is out of the arm's reach",
             Self::OutsideJointLimits => "no solution within the joint limits",
-            Self::Singular => "target is at a kinematic singularity",
         })
     }
 }

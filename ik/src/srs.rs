@@ -15,6 +15,11 @@
 //!    branch is the intersection over the six ψ-dependent joints.
 //!
 //! Branches: the signs of q2 (shoulder), q4 (elbow) and q6 (wrist), in URDF joint values.
+//!
+//! Singular poses have answers, by convention: at θ2 = 0 (θ6 = 0) only θ1 + θ3 (θ5 + θ7) is
+//! defined, and θ1 (θ5) is taken from the hint configuration when there is one, else half the
+//! sum; at the stretched elbow both elbow branches coincide; with the wrist centre on the joint-1
+//! axis the reference plane uses θ1° = 0.
 
 use nalgebra::{Matrix3, Vector3};
 
