@@ -8,6 +8,8 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod safety;
+
 pub use marc_ik as ik;
 
 use marc_ik::{ArmModel, ModelError, Real};

@@ -1,0 +1,812 @@
+//! The safety filter of one control cycle: geometry → QP → safe joint velocities.
+//!
+//! Decision variable: the joint velocities of both arms (14, rad/s) and, when the base is
+//! commanded (box task), its planar twist `(vx, vy, ω)` in the robot base frame (m/s, rad/s).
+//! Objective `½ ‖q̇ − q̇_ref‖²_W`. Constraints, all affine in `q̇`:
+//!
+//! - joint position limits with a margin over the cycle: `q_min + m ≤ q + q̇ dt ≤ q_max − m`;
+//!   when `q` is already inside the margin the row only forbids moving further in;
+//! - speed limits, and acceleration limits against the previous command when configured;
+//! - for every pair of bodies closer than the activation distance, the discrete barrier
+//!   `d + dt · nᵀ (J_a − J_b) q̇ ≥ (1 − γ)(d − d_safe) + d_safe`, with `n` the unit normal from b to
+//!   a and `J` the point Jacobians at the witness points; when `d < d_safe` already the row only
+//!   forbids getting closer (`nᵀ (J_a − J_b) q̇ ≥ 0`). Zero velocity satisfies every barrier row.
+//!
+//! Pairs: left-arm bodies × right-arm bodies (all 64), each arm's bodies × the robot's static
+//! bodies (minus the jointed neighbours: links 1-2 on their own mount), each arm × the scene's
+//! obstacles, and a held object × everything it can touch. At most [`MAX_PAIRS`] enter the QP:
+//! the nearest, and the report says when more were close.
+//!
+//! Anything but [`FilterOutcome::Solved`] returns the fallback: brake towards zero velocity (at
+//! the acceleration limit when one is configured, else at once), with the reason.
+
+use nalgebra::Vector3;
+
+use marc_ik::real;
+use marc_ik::{ARM_DOF, ArmModel, Link, LinkFrames, Real};
+
+use super::collision_model::{
+    ARM_BODIES, CollisionModelSpec, GRIPPER_BODY, STATIC_BODIES, StaticBodySpec, StaticOwner,
+};
+use super::geometry::{Capsule, Cuboid, Shape, bounding_sphere, proximity};
+use super::qp::{ConstraintId, QpProblem, QpSettings, QpSolver, QpStatus};
+
+/// Number of arms.
+pub const ARMS: usize = 2;
+/// Arm joint variables (both arms).
+pub const ARM_VARS: usize = ARMS * ARM_DOF;
+/// Base twist variables `(vx, vy, ω)`.
+pub const BASE_VARS: usize = 3;
+/// Most decision variables: 14 arm joints and the base twist.
+pub const MAX_VARS: usize = ARM_VARS + BASE_VARS;
+/// Most body pairs (QP rows) per cycle.
+pub const MAX_PAIRS: usize = 64;
+/// Most scene obstacles per cycle.
+pub const MAX_OBSTACLES: usize = 16;
+
+/// Filter parameters (they travel in the policy bundle).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterConfig<T> {
+    /// Control period, s.
+    pub dt: T,
+    /// Smallest allowed distance between bodies, d_safe, m.
+    pub safety_distance: T,
+    /// Pairs closer than this enter the QP, m (≥ d_safe).
+    pub activation_distance: T,
+    /// Barrier rate γ in (0, 1]: the fraction of the distance above d_safe that one cycle may
+    /// close.
+    pub gamma: T,
+    /// Joint position margin inside the limits, rad.
+    pub joint_margin: T,
+    /// Joint acceleration limits, rad/s² (per joint, same for both arms); infinity disables.
+    pub joint_acceleration: [T; ARM_DOF],
+    /// Objective weights of the joints (per joint, same for both arms).
+    pub joint_weight: [T; ARM_DOF],
+    /// Base twist speed limits (vx m/s, vy m/s, ω rad/s).
+    pub base_speed: [T; BASE_VARS],
+    /// Base twist acceleration limits (m/s², m/s², rad/s²); infinity disables.
+    pub base_acceleration: [T; BASE_VARS],
+    /// Objective weights of the base twist.
+    pub base_weight: [T; BASE_VARS],
+    /// QP iteration cap.
+    pub max_iterations: u32,
+}
+
+impl<T: Real> FilterConfig<T> {
+    /// Defaults for a 100 Hz cycle: d_safe 2 cm, activation 15 cm, γ 0.2, margin 2°, no
+    /// acceleration limit, unit weights, base 0.5 m/s and 1 rad/s.
+    pub fn default_100hz() -> Self {
+        let inf = T::of(f64::INFINITY);
+        Self {
+            dt: T::of(0.01),
+            safety_distance: T::of(0.02),
+            activation_distance: T::of(0.15),
+            gamma: T::of(0.2),
+            joint_margin: T::of(2.0f64.to_radians()),
+            joint_acceleration: [inf; ARM_DOF],
+            joint_weight: [T::one(); ARM_DOF],
+            base_speed: [T::of(0.5), T::of(0.5), T::one()],
+            base_acceleration: [inf; BASE_VARS],
+            base_weight: [T::one(); BASE_VARS],
+            max_iterations: 200,
+        }
+    }
+
+    /// Checks ranges; the first problem found.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let pos = |x: T| x > T::zero() && real::is_finite(x);
+        if !pos(self.dt) {
+            return Err(ConfigError::Period);
+        }
+        if !(pos(self.safety_distance)
+            && self.activation_distance >= self.safety_distance
+            && real::is_finite(self.activation_distance))
+        {
+            return Err(ConfigError::Distances);
+        }
+        if !(self.gamma > T::zero() && self.gamma <= T::one()) {
+            return Err(ConfigError::Gamma);
+        }
+        if !(self.joint_margin >= T::zero() && real::is_finite(self.joint_margin)) {
+            return Err(ConfigError::JointMargin);
+        }
+        let limit_ok = |x: &T| *x > T::zero();
+        if !(self.joint_acceleration.iter().all(limit_ok) && self.base_acceleration.iter().all(limit_ok)) {
+            return Err(ConfigError::Acceleration);
+        }
+        if !(self.joint_weight.iter().chain(self.base_weight.iter()).all(|&w| pos(w))) {
+            return Err(ConfigError::Weight);
+        }
+        if !self.base_speed.iter().all(|&v| pos(v)) {
+            return Err(ConfigError::BaseSpeed);
+        }
+        if self.max_iterations == 0 {
+            return Err(ConfigError::Iterations);
+        }
+        Ok(())
+    }
+}
+
+/// Why a [`FilterConfig`] was refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// `dt` must be positive and finite.
+    Period,
+    /// `0 < safety_distance ≤ activation_distance < ∞`.
+    Distances,
+    /// `0 < gamma ≤ 1`.
+    Gamma,
+    /// The joint margin must be finite and non-negative.
+    JointMargin,
+    /// Acceleration limits must be positive (infinity disables them).
+    Acceleration,
+    /// Weights must be positive and finite.
+    Weight,
+    /// Base speed limits must be positive and finite.
+    BaseSpeed,
+    /// The iteration cap must be at least 1.
+    Iterations,
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            Self::Period => "filter dt must be positive and finite",
+            Self::Distances => "need 0 < safety_distance <= activation_distance < infinity",
+            Self::Gamma => "gamma must be in (0, 1]",
+            Self::JointMargin => "joint margin must be finite and >= 0",
+            Self::Acceleration => "acceleration limits must be > 0 (infinity disables)",
+            Self::Weight => "objective weights must be positive and finite",
+            Self::BaseSpeed => "base speed limits must be positive and finite",
+            Self::Iterations => "the QP iteration cap must be at least 1",
+        })
+    }
+}
+
+impl core::error::Error for ConfigError {}
+
+/// A scene obstacle for one cycle, in the robot base frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Obstacle<T: Real> {
+    /// Its shape.
+    pub shape: Shape<T>,
+    /// Whether a held object is kept clear of it (false for the surface an object is being
+    /// placed on or inserted into).
+    pub collides_with_held: bool,
+}
+
+/// What one cycle's filter sees.
+#[derive(Clone, Copy, Debug)]
+pub struct FilterInput<'a, T: Real> {
+    /// Joint positions, rad: `[left, right]`.
+    pub q: [[T; ARM_DOF]; ARMS],
+    /// Proposed joint velocities, rad/s.
+    pub qdot_ref: [[T; ARM_DOF]; ARMS],
+    /// Last cycle's commanded joint velocities, rad/s (for acceleration limits).
+    pub qdot_prev: [[T; ARM_DOF]; ARMS],
+    /// Proposed base twist `(vx, vy, ω)`, or `None` when the base is not commanded.
+    pub base_ref: Option<[T; BASE_VARS]>,
+    /// Last cycle's base twist.
+    pub base_prev: [T; BASE_VARS],
+    /// Obstacles (world-fixed), in the robot base frame; at most [`MAX_OBSTACLES`] are used.
+    pub obstacles: &'a [Obstacle<T>],
+    /// Held object per arm: a capsule in that arm's link-7 frame.
+    pub held: [Option<Capsule<T>>; ARMS],
+}
+
+/// How the cycle's filter ended. Anything but `Solved` means the fallback was commanded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FilterOutcome {
+    /// The QP was solved: the command is the safe motion nearest the proposal.
+    Solved,
+    /// The QP hit its iteration cap.
+    MaxIterations,
+    /// No motion satisfies every constraint (e.g. acceleration limits cannot stop the arm
+    /// before a joint limit).
+    Infeasible,
+    /// A position, proposal, previous command, obstacle or held-object number was NaN or
+    /// infinite (checked before any geometry).
+    NonFiniteInput,
+}
+
+/// The cycle's safe motion and what the filter did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterOutput<T> {
+    /// Joint velocities to command, rad/s.
+    pub qdot: [[T; ARM_DOF]; ARMS],
+    /// Base twist to command (zero when the base is not commanded).
+    pub base: [T; BASE_VARS],
+    /// What happened.
+    pub report: FilterReport<T>,
+}
+
+/// Diagnostics of one filter call.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterReport<T> {
+    /// How it ended.
+    pub outcome: FilterOutcome,
+    /// QP iterations.
+    pub iterations: u32,
+    /// Active QP constraints at the solution (bounds and barrier rows).
+    pub active_constraints: u8,
+    /// Active barrier rows among them.
+    pub active_pairs: u8,
+    /// Pairs that entered the QP.
+    pub pairs_in_qp: u8,
+    /// More pairs were closer than the activation distance than fit; the farthest were left out.
+    pub pairs_truncated: bool,
+    /// Smallest signed distance over all checked pairs, m (+∞ when none was within the
+    /// activation distance).
+    pub smallest_distance: T,
+    /// The command differs from the proposal.
+    pub intervened: bool,
+}
+
+/// One of the bodies the filter knows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Body {
+    /// Arm `arm`'s body `body` (0..7 = links 1..7, 7 = gripper).
+    Arm { arm: u8, body: u8 },
+    /// A static robot body.
+    Static(u8),
+    /// A scene obstacle (world-fixed).
+    Obstacle(u8),
+    /// The object held by arm `arm` (moves with its link 7).
+    Held(u8),
+}
+
+/// A pair in the QP: `a` and `b`, witness points, unit normal from b to a, signed distance.
+#[derive(Clone, Copy, Debug)]
+struct Pair<T: Real> {
+    a: Body,
+    b: Body,
+    distance: T,
+    point_a: Vector3<T>,
+    point_b: Vector3<T>,
+    normal: Vector3<T>,
+}
+
+/// The filter: robot model, configuration and the solver's workspace. No heap; about
+/// `(2 · MAX_PAIRS + 2 · MAX_VARS) · MAX_VARS` scalars of workspace.
+#[derive(Clone, Debug)]
+pub struct SafetyFilter<T: Real> {
+    config: FilterConfig<T>,
+    arms: [ArmModel<T>; ARMS],
+    capsules: [[(T, T, T); ARM_BODIES]; ARMS],
+    statics: [(Shape<T>, StaticOwner); STATIC_BODIES],
+    solver: QpSolver<T, MAX_VARS, MAX_PAIRS>,
+    problem: QpProblem<T, MAX_VARS, MAX_PAIRS>,
+    pairs: [Option<Pair<T>>; MAX_PAIRS],
+    pair_count: usize,
+    /// Last cycle's active barrier pairs, to warm-start the next solve.
+    warm_pairs: [Option<(Body, Body)>; MAX_VARS],
+    warm_bounds: [ConstraintId; MAX_VARS],
+    warm_bound_count: usize,
+}
+
+fn vec3<T: Real>(v: [f64; 3]) -> Vector3<T> {
+    Vector3::new(T::of(v[0]), T::of(v[1]), T::of(v[2]))
+}
+
+fn static_shape<T: Real>(s: &StaticBodySpec) -> Shape<T> {
+    match *s {
+        StaticBodySpec::Box { center, half_extents } => Shape::Cuboid(Cuboid {
+            pose: marc_ik::pose::pose(nalgebra::Matrix3::identity(), vec3(center)),
+            half_extents: vec3(half_extents),
+        }),
+        StaticBodySpec::Capsule { a, b, radius } => {
+            Shape::Capsule(Capsule { a: vec3(a), b: vec3(b), radius: T::of(radius) })
+        }
+    }
+}
+
+impl<T: Real> SafetyFilter<T> {
+    /// A filter for two arms with the given collision model and configuration.
+    pub fn new(
+        left: ArmModel<T>,
+        right: ArmModel<T>,
+        collision: &CollisionModelSpec,
+        config: FilterConfig<T>,
+    ) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let caps = collision.arm_bodies.map(|c| (T::of(c.z0), T::of(c.z1), T::of(c.radius)));
+        Ok(Self {
+            config,
+            arms: [left, right],
+            capsules: [caps, caps],
+            statics: collision.static_bodies.map(|(s, o)| (static_shape(&s), o)),
+            solver: QpSolver::new(QpSettings {
+                max_iterations: config.max_iterations,
+                ..QpSettings::default()
+            }),
+            problem: QpProblem::new(ARM_VARS),
+            pairs: [None; MAX_PAIRS],
+            pair_count: 0,
+            warm_pairs: [None; MAX_VARS],
+            warm_bounds: [0; MAX_VARS],
+            warm_bound_count: 0,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &FilterConfig<T> {
+        &self.config
+    }
+
+    /// The QP assembled by the last [`filter`](Self::filter) or
+    /// [`build_problem`](Self::build_problem) call (variables: left joints 0..7, right joints
+    /// 7..14, base twist 14..17 when commanded).
+    pub fn problem(&self) -> &QpProblem<T, MAX_VARS, MAX_PAIRS> {
+        &self.problem
+    }
+
+    /// Forgets the warm start (e.g. after a fault or a reset).
+    pub fn reset(&mut self) {
+        self.warm_pairs = [None; MAX_VARS];
+        self.warm_bound_count = 0;
+    }
+
+    /// One cycle: the safe motion nearest to the proposal, or the fallback.
+    pub fn filter(&mut self, input: &FilterInput<'_, T>) -> FilterOutput<T> {
+        let mut report = FilterReport {
+            outcome: FilterOutcome::Solved,
+            iterations: 0,
+            active_constraints: 0,
+            active_pairs: 0,
+            pairs_in_qp: 0,
+            pairs_truncated: false,
+            smallest_distance: T::of(f64::INFINITY),
+            intervened: false,
+        };
+        let assembled = match self.build_problem(input) {
+            Ok(a) => a,
+            Err(outcome) => {
+                report.outcome = outcome;
+                self.reset();
+                return self.fallback(input, report);
+            }
+        };
+        report.pairs_in_qp = self.pair_count as u8;
+        report.pairs_truncated = assembled.truncated;
+        report.smallest_distance = assembled.smallest_distance;
+        // Warm start: last cycle's active bounds, and the rows of pairs that were active.
+        let mut warm = [0 as ConstraintId; MAX_VARS];
+        let mut warm_len = 0;
+        let n = self.problem.n;
+        for &c in self.warm_bounds.iter().take(self.warm_bound_count) {
+            if (c as usize) < 2 * n
+                && let Some(w) = warm.get_mut(warm_len)
+            {
+                *w = c;
+                warm_len += 1;
+            }
+        }
+        for (k, pair) in self.pairs.iter().take(self.pair_count).enumerate() {
+            let Some(p) = pair else { continue };
+            if self.warm_pairs.iter().flatten().any(|&(a, b)| a == p.a && b == p.b)
+                && let Some(w) = warm.get_mut(warm_len)
+            {
+                *w = (2 * n + k) as ConstraintId;
+                warm_len += 1;
+            }
+        }
+        let sol = self.solver.solve(&self.problem, warm.get(..warm_len).unwrap_or(&[]));
+        report.iterations = sol.iterations;
+        report.outcome = match sol.status {
+            QpStatus::Solved => FilterOutcome::Solved,
+            QpStatus::MaxIterations => FilterOutcome::MaxIterations,
+            QpStatus::Infeasible => FilterOutcome::Infeasible,
+            QpStatus::InvalidInput => FilterOutcome::NonFiniteInput,
+        };
+        if report.outcome != FilterOutcome::Solved {
+            self.reset();
+            return self.fallback(input, report);
+        }
+        report.active_constraints = sol.active_count as u8;
+        // Remember the active set for the next cycle.
+        self.warm_pairs = [None; MAX_VARS];
+        self.warm_bound_count = 0;
+        let mut pair_slot = 0;
+        for &c in sol.active_set() {
+            let c = c as usize;
+            if c < 2 * n {
+                if let Some(w) = self.warm_bounds.get_mut(self.warm_bound_count) {
+                    *w = c as ConstraintId;
+                    self.warm_bound_count += 1;
+                }
+            } else if let Some(Some(p)) = self.pairs.get(c - 2 * n) {
+                report.active_pairs += 1;
+                if let Some(w) = self.warm_pairs.get_mut(pair_slot) {
+                    *w = Some((p.a, p.b));
+                    pair_slot += 1;
+                }
+            }
+        }
+        let mut out =
+            FilterOutput { qdot: [[T::zero(); ARM_DOF]; ARMS], base: [T::zero(); BASE_VARS], report };
+        for (arm, qd) in out.qdot.iter_mut().enumerate() {
+            for (j, v) in qd.iter_mut().enumerate() {
+                *v = sol.x.get(arm * ARM_DOF + j).copied().unwrap_or(T::zero());
+            }
+        }
+        if input.base_ref.is_some() {
+            for (k, v) in out.base.iter_mut().enumerate() {
+                *v = sol.x.get(ARM_VARS + k).copied().unwrap_or(T::zero());
+            }
+        }
+        out.report.intervened = self.differs_from_proposal(input, &out);
+        out
+    }
+
+    fn differs_from_proposal(&self, input: &FilterInput<'_, T>, out: &FilterOutput<T>) -> bool {
+        let arms = out.qdot.iter().flatten().zip(input.qdot_ref.iter().flatten()).any(|(a, b)| a != b);
+        let base = match input.base_ref {
+            Some(r) => out.base.iter().zip(r.iter()).any(|(a, b)| a != b),
+            None => false,
+        };
+        arms || base
+    }
+
+    /// Brake towards zero: at the acceleration limit when finite, else at once.
+    fn fallback(&self, input: &FilterInput<'_, T>, report: FilterReport<T>) -> FilterOutput<T> {
+        let dt = self.config.dt;
+        let brake = |prev: T, accel: T| {
+            if !real::is_finite(prev) || !real::is_finite(accel) {
+                return T::zero();
+            }
+            let step = accel * dt;
+            prev - real::clamp(prev, -step, step)
+        };
+        let mut out =
+            FilterOutput { qdot: [[T::zero(); ARM_DOF]; ARMS], base: [T::zero(); BASE_VARS], report };
+        for (qd, prev) in out.qdot.iter_mut().zip(input.qdot_prev.iter()) {
+            for ((v, &p), &a) in qd.iter_mut().zip(prev.iter()).zip(self.config.joint_acceleration.iter()) {
+                *v = brake(p, a);
+            }
+        }
+        if input.base_ref.is_some() {
+            for ((v, &p), &a) in
+                out.base.iter_mut().zip(input.base_prev.iter()).zip(self.config.base_acceleration.iter())
+            {
+                *v = brake(p, a);
+            }
+        }
+        out.report.intervened = true;
+        out
+    }
+
+    /// Assembles the cycle's QP into [`problem`](Self::problem). `Err` for non-finite input.
+    pub fn build_problem(&mut self, input: &FilterInput<'_, T>) -> Result<Assembly<T>, FilterOutcome> {
+        if !input_is_finite(input) {
+            return Err(FilterOutcome::NonFiniteInput);
+        }
+        let c = self.config;
+        let with_base = input.base_ref.is_some();
+        let n = if with_base { MAX_VARS } else { ARM_VARS };
+        self.problem = QpProblem::new(n);
+        let dt = c.dt;
+        // Bounds and weights.
+        for arm in 0..ARMS {
+            let model = &self.arms[arm];
+            for j in 0..ARM_DOF {
+                let i = arm * ARM_DOF + j;
+                let q = input.q[arm][j];
+                let v = model.speed_limits()[j];
+                let mut lo = (model.lower_limits()[j] + c.joint_margin - q) / dt;
+                let mut hi = (model.upper_limits()[j] - c.joint_margin - q) / dt;
+                // Already inside the margin: only forbid going further in.
+                if lo > T::zero() {
+                    lo = T::zero();
+                }
+                if hi < T::zero() {
+                    hi = T::zero();
+                }
+                lo = max(lo, -v);
+                hi = min(hi, v);
+                let a = c.joint_acceleration[j];
+                if real::is_finite(a) {
+                    let prev = input.qdot_prev[arm][j];
+                    lo = max(lo, prev - a * dt);
+                    hi = min(hi, prev + a * dt);
+                }
+                self.problem.lower[i] = lo;
+                self.problem.upper[i] = hi;
+                self.problem.weight[i] = c.joint_weight[j];
+                self.problem.reference[i] = input.qdot_ref[arm][j];
+            }
+        }
+        if let Some(base_ref) = input.base_ref {
+            for k in 0..BASE_VARS {
+                let i = ARM_VARS + k;
+                let v = c.base_speed[k];
+                let (mut lo, mut hi) = (-v, v);
+                let a = c.base_acceleration[k];
+                if real::is_finite(a) {
+                    lo = max(lo, input.base_prev[k] - a * dt);
+                    hi = min(hi, input.base_prev[k] + a * dt);
+                }
+                self.problem.lower[i] = lo;
+                self.problem.upper[i] = hi;
+                self.problem.weight[i] = c.base_weight[k];
+                self.problem.reference[i] = base_ref[k];
+            }
+        }
+        // Geometry.
+        let frames = [self.arms[0].frames(&input.q[0]), self.arms[1].frames(&input.q[1])];
+        let shapes = self.arm_shapes(&frames);
+        let held = [0, 1].map(|arm| {
+            input.held[arm].map(|h| {
+                let f = frames[arm].link(Link::L7);
+                Capsule { a: apply(f, &h.a), b: apply(f, &h.b), radius: h.radius }
+            })
+        });
+        let mut collect = Collector::new(c.activation_distance);
+        self.pair_count = 0;
+        // Left × right.
+        for a in 0..ARM_BODIES {
+            for b in 0..ARM_BODIES {
+                collect.test(
+                    Body::Arm { arm: 0, body: a as u8 },
+                    &Shape::Capsule(shapes[0][a]),
+                    Body::Arm { arm: 1, body: b as u8 },
+                    &Shape::Capsule(shapes[1][b]),
+                );
+            }
+        }
+        let obstacles = input.obstacles.get(..input.obstacles.len().min(MAX_OBSTACLES)).unwrap_or(&[]);
+        for arm in 0..ARMS {
+            for a in 0..ARM_BODIES {
+                let body = Body::Arm { arm: arm as u8, body: a as u8 };
+                let shape = Shape::Capsule(shapes[arm][a]);
+                for (s, (static_shape, owner)) in self.statics.iter().enumerate() {
+                    if is_mount_neighbour(arm, a, *owner) {
+                        continue;
+                    }
+                    collect.test(body, &shape, Body::Static(s as u8), static_shape);
+                }
+                for (o, obstacle) in obstacles.iter().enumerate() {
+                    collect.test(body, &shape, Body::Obstacle(o as u8), &obstacle.shape);
+                }
+            }
+            if let Some(h) = held[arm] {
+                let body = Body::Held(arm as u8);
+                let shape = Shape::Capsule(h);
+                let other = 1 - arm;
+                for b in 0..ARM_BODIES {
+                    collect.test(
+                        body,
+                        &shape,
+                        Body::Arm { arm: other as u8, body: b as u8 },
+                        &Shape::Capsule(shapes[other][b]),
+                    );
+                }
+                // Own arm: links 1-5 (link 6, 7 and the gripper hold it).
+                for b in 0..5 {
+                    collect.test(
+                        body,
+                        &shape,
+                        Body::Arm { arm: arm as u8, body: b as u8 },
+                        &Shape::Capsule(shapes[arm][b]),
+                    );
+                }
+                for (s, (static_shape, _)) in self.statics.iter().enumerate() {
+                    collect.test(body, &shape, Body::Static(s as u8), static_shape);
+                }
+                for (o, obstacle) in obstacles.iter().enumerate() {
+                    if obstacle.collides_with_held {
+                        collect.test(body, &shape, Body::Obstacle(o as u8), &obstacle.shape);
+                    }
+                }
+            }
+        }
+        if let (Some(h0), Some(h1)) = (held[0], held[1]) {
+            collect.test(Body::Held(0), &Shape::Capsule(h0), Body::Held(1), &Shape::Capsule(h1));
+        }
+        self.pairs = collect.pairs;
+        self.pair_count = collect.count;
+        // Barrier rows.
+        for k in 0..self.pair_count {
+            let Some(p) = self.pairs[k] else { continue };
+            let mut row = [T::zero(); MAX_VARS];
+            // The base twist moves every robot body and no obstacle: it only enters the rows of
+            // robot-obstacle pairs (between two robot bodies it cancels).
+            let base = with_base && matches!(p.b, Body::Obstacle(_));
+            self.add_motion(&mut row, p.a, &p.point_a, &p.normal, dt, &frames, base);
+            self.add_motion(&mut row, p.b, &p.point_b, &p.normal, -dt, &frames, base);
+            let excess = p.distance - c.safety_distance;
+            let rhs = if excess > T::zero() { -c.gamma * excess } else { T::zero() };
+            if !row.iter().all(|&x| real::is_finite(x)) {
+                return Err(FilterOutcome::NonFiniteInput);
+            }
+            // A row whose lever arms are all below 1 µm says nothing no motion could change (a
+            // link that cannot move along the normal); in f32 it would be rounding noise that
+            // cuts the feasible set at random. Leave it out.
+            let lever = row.iter().fold(T::zero(), |m, &x| max(m, real::abs(x)));
+            if lever <= dt * T::of(1e-6) {
+                continue;
+            }
+            self.problem.push_row(&row, rhs);
+        }
+        Ok(Assembly { truncated: collect.truncated, smallest_distance: collect.smallest })
+    }
+
+    /// World capsules of every arm body.
+    fn arm_shapes(&self, frames: &[LinkFrames<T>; ARMS]) -> [[Capsule<T>; ARM_BODIES]; ARMS] {
+        let mut out =
+            [[Capsule { a: Vector3::zeros(), b: Vector3::zeros(), radius: T::zero() }; ARM_BODIES]; ARMS];
+        for arm in 0..ARMS {
+            for b in 0..ARM_BODIES {
+                let (z0, z1, r) = self.capsules[arm][b];
+                let f = frames[arm].link(body_link(b));
+                out[arm][b] = Capsule {
+                    a: apply(f, &Vector3::new(T::zero(), T::zero(), z0)),
+                    b: apply(f, &Vector3::new(T::zero(), T::zero(), z1)),
+                    radius: r,
+                };
+            }
+        }
+        out
+    }
+
+    /// Adds `scale · nᵀ v(p)` for the body's point `p` to the row: its arm joints' columns, and
+    /// (when `base`) the base twist's, for a robot body paired with a world-fixed obstacle.
+    #[allow(clippy::too_many_arguments)]
+    fn add_motion(
+        &self,
+        row: &mut [T; MAX_VARS],
+        body: Body,
+        p: &Vector3<T>,
+        n: &Vector3<T>,
+        scale: T,
+        frames: &[LinkFrames<T>; ARMS],
+        base: bool,
+    ) {
+        let (arm, link) = match body {
+            Body::Arm { arm, body } => (Some(arm as usize), body_link(body as usize)),
+            Body::Held(arm) => (Some(arm as usize), Link::L7),
+            Body::Static(_) | Body::Obstacle(_) => (None, Link::Base),
+        };
+        if let Some(arm) = arm {
+            let j = frames[arm].point_jacobian(link, p);
+            for col in 0..link.index() {
+                let v = Vector3::new(j[(0, col)], j[(1, col)], j[(2, col)]);
+                row[arm * ARM_DOF + col] += scale * n.dot(&v);
+            }
+        }
+        if base && !matches!(body, Body::Obstacle(_)) {
+            // v(p) = (vx − ω p_y, vy + ω p_x, 0) in the base frame.
+            row[ARM_VARS] += scale * n.x;
+            row[ARM_VARS + 1] += scale * n.y;
+            row[ARM_VARS + 2] += scale * (n.y * p.x - n.x * p.y);
+        }
+    }
+}
+
+/// Facts about an assembled problem.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Assembly<T> {
+    /// More pairs were close than fit into the QP.
+    pub truncated: bool,
+    /// Smallest signed distance over all checked pairs, m.
+    pub smallest_distance: T,
+}
+
+/// The link an arm body rides on (the gripper on link 7).
+fn body_link(body: usize) -> Link {
+    match body {
+        0 => Link::L1,
+        1 => Link::L2,
+        2 => Link::L3,
+        3 => Link::L4,
+        4 => Link::L5,
+        5 => Link::L6,
+        _ => Link::L7,
+    }
+}
+
+/// Links 1 and 2 sit on their own arm's base link and on the plate: jointed neighbours.
+fn is_mount_neighbour(arm: usize, body: usize, owner: StaticOwner) -> bool {
+    if body > 1 || body == GRIPPER_BODY {
+        return false;
+    }
+    matches!(
+        (arm, owner),
+        (_, StaticOwner::BothMounts) | (0, StaticOwner::LeftMount) | (1, StaticOwner::RightMount)
+    )
+}
+
+/// A point given in a frame, expressed in the frame's parent.
+fn apply<T: Real>(f: &marc_ik::Pose<T>, p: &Vector3<T>) -> Vector3<T> {
+    f.rotation.matrix() * p + f.translation.vector
+}
+
+fn max<T: Real>(a: T, b: T) -> T {
+    if a > b { a } else { b }
+}
+
+fn min<T: Real>(a: T, b: T) -> T {
+    if a < b { a } else { b }
+}
+
+fn input_is_finite<T: Real>(input: &FilterInput<'_, T>) -> bool {
+    let arrays = input
+        .q
+        .iter()
+        .chain(input.qdot_ref.iter())
+        .chain(input.qdot_prev.iter())
+        .flatten()
+        .chain(input.base_prev.iter())
+        .chain(input.base_ref.iter().flatten())
+        .all(|&x| real::is_finite(x));
+    let obstacles = input.obstacles.iter().take(MAX_OBSTACLES).all(|o| o.shape.is_finite());
+    let held = input.held.iter().flatten().all(|h| Shape::Capsule(*h).is_finite());
+    arrays && obstacles && held
+}
+
+/// Collects the nearest pairs within the activation distance into a fixed buffer.
+struct Collector<T: Real> {
+    activation: T,
+    pairs: [Option<Pair<T>>; MAX_PAIRS],
+    count: usize,
+    truncated: bool,
+    smallest: T,
+}
+
+impl<T: Real> Collector<T> {
+    fn new(activation: T) -> Self {
+        Self {
+            activation,
+            pairs: [None; MAX_PAIRS],
+            count: 0,
+            truncated: false,
+            smallest: T::of(f64::INFINITY),
+        }
+    }
+
+    fn test(&mut self, a: Body, sa: &Shape<T>, b: Body, sb: &Shape<T>) {
+        // Cheap rejection by bounding spheres.
+        if let (Some(ba), Some(bb)) = (bounding_sphere(sa), bounding_sphere(sb)) {
+            let gap = real::sqrt((ba.center - bb.center).norm_squared()) - ba.radius - bb.radius;
+            if gap > self.activation {
+                return;
+            }
+        }
+        let Some(prox) = proximity(sa, sb) else { return };
+        if prox.distance < self.smallest {
+            self.smallest = prox.distance;
+        }
+        if !(prox.distance < self.activation) {
+            return;
+        }
+        let pair = Pair {
+            a,
+            b,
+            distance: prox.distance,
+            point_a: prox.point_a,
+            point_b: prox.point_b,
+            normal: prox.normal,
+        };
+        if let Some(slot) = self.pairs.get_mut(self.count) {
+            *slot = Some(pair);
+            self.count += 1;
+            return;
+        }
+        // Full: replace the farthest if this one is nearer.
+        self.truncated = true;
+        let mut far: Option<(usize, T)> = None;
+        for (k, p) in self.pairs.iter().enumerate() {
+            if let Some(p) = p
+                && far.is_none_or(|(_, d)| p.distance > d)
+            {
+                far = Some((k, p.distance));
+            }
+        }
+        if let Some((k, d)) = far
+            && pair.distance < d
+            && let Some(slot) = self.pairs.get_mut(k)
+        {
+            *slot = Some(pair);
+        }
+    }
+}

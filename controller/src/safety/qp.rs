@@ -1,0 +1,588 @@
+//! A dense dual active-set QP solver (Goldfarb & Idnani 1983) in a fixed-size workspace.
+//!
+//! Problem, `n ≤ N` variables, `m ≤ M` general rows:
+//!
+//! ```text
+//!   minimise   ½ Σ_i w_i (x_i − r_i)²          (w_i > 0: a diagonal, positive Hessian)
+//!   subject to lower_i ≤ x_i ≤ upper_i          (±∞ for "no bound")
+//!              a_k · x ≥ b_k,  k < m
+//! ```
+//!
+//! The variables are scaled by `√w` so that the Hessian is the identity; the problem is then the
+//! nearest point of a polytope to `r`, and the Goldfarb-Idnani method keeps, for the active
+//! constraints `N`, an orthogonal `J` and an upper-triangular `R` with `N = J[:, ..q] R`, updated
+//! by Givens rotations when a constraint enters or leaves (O(n²) per change, no refactorisation).
+//! Every iteration adds or drops one constraint; the count is capped.
+//!
+//! The outcome is a [`QpStatus`], not an error: the caller decides what to do when the problem is
+//! infeasible or the cap is hit. Non-finite data is caught before the solver runs
+//! ([`QpStatus::InvalidInput`]).
+//!
+//! Indexing: every array here has a const-generic length; each index is a loop variable bounded
+//! by `n ≤ N`, `m ≤ M`, `q ≤ n` or a constraint id `< 2n + m`, all checked on entry, so no index
+//! can be out of range.
+#![allow(clippy::indexing_slicing, clippy::needless_range_loop)]
+
+use marc_ik::Real;
+use marc_ik::real;
+
+/// How the solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum QpStatus {
+    /// Optimal within the tolerance.
+    Solved,
+    /// The iteration cap was reached first; `x` is the last (dual-feasible, maybe primal
+    /// infeasible) iterate.
+    MaxIterations,
+    /// No point satisfies all constraints (found by the dual method: a violated constraint no
+    /// combination of active ones can make room for).
+    Infeasible,
+    /// Sizes out of range, a non-positive or non-finite weight, NaN in the data, or a lower
+    /// bound above its upper bound by more than the tolerance (that is reported as
+    /// [`QpStatus::Infeasible`] instead when both are finite).
+    InvalidInput,
+}
+
+/// Solver settings. Defaults: [`QpSettings::default`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QpSettings<T> {
+    /// Hard cap on add/drop iterations.
+    pub max_iterations: u32,
+    /// A constraint counts as violated when `(a · x − b) / ‖a‖ < −feasibility_tolerance`, in the
+    /// scaled variables (√w · x).
+    pub feasibility_tolerance: T,
+}
+
+impl<T: Real> Default for QpSettings<T> {
+    /// 200 iterations (several times the rows of a 14-variable, 64-pair filter problem that
+    /// typically activates a dozen); tolerance 8 · eps (f64: 1.8e-15, f32: 9.5e-7), applied
+    /// relative to the problem's scale.
+    fn default() -> Self {
+        Self { max_iterations: 200, feasibility_tolerance: T::EPSILON * T::of(8.0) }
+    }
+}
+
+/// Identifies a constraint: bounds first (`2i`: lower bound of `x_i`, `2i + 1`: upper), then
+/// rows (`2n + k`).
+pub type ConstraintId = u16;
+
+/// The problem data, in caller-owned fixed-size storage.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QpProblem<T, const N: usize, const M: usize> {
+    /// Number of variables in use (≤ N).
+    pub n: usize,
+    /// Number of rows in use (≤ M).
+    pub m: usize,
+    /// Diagonal weights `w_i` > 0.
+    pub weight: [T; N],
+    /// The reference (unconstrained minimiser) `r`.
+    pub reference: [T; N],
+    /// Lower bounds (−∞ for none).
+    pub lower: [T; N],
+    /// Upper bounds (+∞ for none).
+    pub upper: [T; N],
+    /// Row normals `a_k`.
+    pub rows: [[T; N]; M],
+    /// Row right-hand sides `b_k`.
+    pub rhs: [T; M],
+}
+
+impl<T: Real, const N: usize, const M: usize> QpProblem<T, N, M> {
+    /// An empty problem with `n` variables: unit weights, zero reference, no bounds, no rows.
+    pub fn new(n: usize) -> Self {
+        Self {
+            n: if n > N { N } else { n },
+            m: 0,
+            weight: [T::one(); N],
+            reference: [T::zero(); N],
+            lower: [T::of(f64::NEG_INFINITY); N],
+            upper: [T::of(f64::INFINITY); N],
+            rows: [[T::zero(); N]; M],
+            rhs: [T::zero(); M],
+        }
+    }
+
+    /// Appends the row `a · x ≥ b`; returns `false` (and adds nothing) when all `M` are in use.
+    pub fn push_row(&mut self, a: &[T; N], b: T) -> bool {
+        match (self.rows.get_mut(self.m), self.rhs.get_mut(self.m)) {
+            (Some(row), Some(r)) => {
+                *row = *a;
+                *r = b;
+                self.m += 1;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// `a_c · x − b_c` of constraint `c` in the original variables (≥ 0 when satisfied).
+    pub fn slack(&self, c: ConstraintId, x: &[T; N]) -> T {
+        let c = c as usize;
+        let n = self.n;
+        if c < 2 * n {
+            let i = c / 2;
+            if c % 2 == 0 { x[i] - self.lower[i] } else { self.upper[i] - x[i] }
+        } else if c - 2 * n < self.m {
+            let k = c - 2 * n;
+            dot(&self.rows[k], x, n) - self.rhs[k]
+        } else {
+            T::zero()
+        }
+    }
+
+    /// Number of constraint ids (`2n + m`).
+    pub fn constraint_count(&self) -> usize {
+        2 * self.n + self.m
+    }
+}
+
+fn dot<T: Real, const N: usize>(a: &[T; N], b: &[T; N], n: usize) -> T {
+    let mut s = T::zero();
+    for i in 0..n {
+        s += a[i] * b[i];
+    }
+    s
+}
+
+/// The result of a solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QpSolution<T, const N: usize> {
+    /// How it ended.
+    pub status: QpStatus,
+    /// The solution (original variables).
+    pub x: [T; N],
+    /// Add/drop iterations used.
+    pub iterations: u32,
+    /// Number of active constraints.
+    pub active_count: usize,
+    /// Active constraint ids (first `active_count` entries).
+    pub active: [ConstraintId; N],
+    /// Their multipliers (≥ 0), for the constraints as stated in [`QpProblem`]:
+    /// `W (x − r) = Σ multiplier_c · a_c` with `a_c = ±e_i` for bounds.
+    pub multiplier: [T; N],
+}
+
+impl<T: Real, const N: usize> QpSolution<T, N> {
+    /// The active constraint ids.
+    pub fn active_set(&self) -> &[ConstraintId] {
+        self.active.get(..self.active_count).unwrap_or(&[])
+    }
+}
+
+/// The solver's workspace: `J`, `R` and the scaled rows, sized at compile time.
+#[derive(Clone, Debug)]
+pub struct QpSolver<T, const N: usize, const M: usize> {
+    settings: QpSettings<T>,
+    /// √w_i.
+    sqrt_w: [T; N],
+    /// Scaled rows a_k / √w (per column).
+    scaled_rows: [[T; N]; M],
+    /// ‖scaled row‖ (bounds have norm 1).
+    row_norm: [T; M],
+    j: [[T; N]; N],
+    r: [[T; N]; N],
+    active: [ConstraintId; N],
+    u: [T; N],
+    /// Constraints set aside for this solve: violated only at rounding level and dependent on
+    /// the active ones (bit 0: lower bound / row, bit 1: upper bound).
+    ignored_bounds: [u8; N],
+    ignored_rows: [bool; M],
+}
+
+impl<T: Real, const N: usize, const M: usize> Default for QpSolver<T, N, M> {
+    fn default() -> Self {
+        Self::new(QpSettings::default())
+    }
+}
+
+impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
+    /// A solver with the given settings.
+    pub fn new(settings: QpSettings<T>) -> Self {
+        let z = T::zero();
+        Self {
+            settings,
+            sqrt_w: [T::one(); N],
+            scaled_rows: [[z; N]; M],
+            row_norm: [T::one(); M],
+            j: [[z; N]; N],
+            r: [[z; N]; N],
+            active: [0; N],
+            u: [z; N],
+            ignored_bounds: [0; N],
+            ignored_rows: [false; M],
+        }
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &QpSettings<T> {
+        &self.settings
+    }
+
+    /// Solves `problem`. `warm` lists constraint ids to try first (e.g. last cycle's active set);
+    /// ids out of range are ignored. The result does not depend on `warm` beyond rounding and
+    /// the order of ties.
+    pub fn solve(&mut self, problem: &QpProblem<T, N, M>, warm: &[ConstraintId]) -> QpSolution<T, N> {
+        let n = problem.n;
+        let m = problem.m;
+        let mut out = QpSolution {
+            status: QpStatus::InvalidInput,
+            x: problem.reference,
+            iterations: 0,
+            active_count: 0,
+            active: [0; N],
+            multiplier: [T::zero(); N],
+        };
+        if n > N || m > M || 2 * n + m > ConstraintId::MAX as usize || !self.prepare(problem) {
+            return out;
+        }
+        // Scaled unconstrained minimiser.
+        let mut x = [T::zero(); N];
+        for i in 0..n {
+            x[i] = problem.reference[i] * self.sqrt_w[i];
+        }
+        let tol = self.settings.feasibility_tolerance * self.scale(problem, &x);
+        // Crossed bounds: infeasible without iterating (the dual method would find it too).
+        for i in 0..n {
+            if problem.lower[i] > problem.upper[i]
+                && (problem.lower[i] - problem.upper[i]) * self.sqrt_w[i] > tol
+            {
+                out.status = QpStatus::Infeasible;
+                return out;
+            }
+        }
+        for (row, col) in self.j.iter_mut().enumerate() {
+            for (k, v) in col.iter_mut().enumerate() {
+                *v = if row == k { T::one() } else { T::zero() };
+            }
+        }
+        self.ignored_bounds = [0; N];
+        self.ignored_rows = [false; M];
+        // A dependent constraint violated by less than this is rounding, not infeasibility.
+        let rounding = tol * T::of(8.0);
+        let mut q = 0usize;
+        let mut iterations = 0u32;
+        let status = 'outer: loop {
+            // Step 1: the most violated constraint (warm-start ids first).
+            let Some((p, _)) = self.most_violated(problem, &x, q, warm, tol) else {
+                break QpStatus::Solved;
+            };
+            let mut u_p = T::zero();
+            // Step 2: move towards satisfying p, dropping blocking constraints on the way.
+            loop {
+                if iterations >= self.settings.max_iterations {
+                    break 'outer QpStatus::MaxIterations;
+                }
+                iterations += 1;
+                let mut d = [T::zero(); N];
+                self.jt_times_normal(problem, p, &mut d);
+                // z = J[:, q..n] d[q..n]: the step in the null space of the active normals.
+                let mut z = [T::zero(); N];
+                let mut z_dot_np = T::zero();
+                for k in q..n {
+                    z_dot_np += d[k] * d[k];
+                    for i in 0..n {
+                        z[i] += self.j[i][k] * d[k];
+                    }
+                }
+                // r = R⁻¹ d[..q]: how the active multipliers change per unit of u_p.
+                let mut r = [T::zero(); N];
+                for i in (0..q).rev() {
+                    let mut s = d[i];
+                    for k in i + 1..q {
+                        s -= self.r[i][k] * r[k];
+                    }
+                    r[i] = s / self.r[i][i];
+                }
+                // Partial step: the first active multiplier to reach zero.
+                let mut t1: Option<(T, usize)> = None;
+                for k in 0..q {
+                    if r[k] > T::zero() {
+                        let t = self.u[k] / r[k];
+                        if t1.is_none_or(|(b, _)| t < b) {
+                            t1 = Some((t, k));
+                        }
+                    }
+                }
+                let norm_p = self.normal_norm(problem, p);
+                // ‖z‖ ≤ 100 eps · ‖ñ_p‖: p lies in the span of the active normals to rounding.
+                let z_is_zero = z_dot_np <= T::EPSILON * T::EPSILON * T::of(1e4) * norm_p * norm_p;
+                // A dependent p violated only at rounding level: set it aside. A dual step for it
+                // would be a division by rounding noise (steps of 1e17 were seen).
+                if z_is_zero && -self.scaled_slack(problem, p, &x) <= rounding * norm_p {
+                    self.ignore(p, n);
+                    continue 'outer;
+                }
+                // Full step: p becomes satisfied with equality.
+                let t2 = if z_is_zero { None } else { Some(-self.scaled_slack(problem, p, &x) / z_dot_np) };
+                let (t, full) = match (t1, t2) {
+                    // p depends on the active constraints and nothing can make room.
+                    (None, None) => break 'outer QpStatus::Infeasible,
+                    (Some((a, _)), Some(b)) => {
+                        if b <= a {
+                            (b, true)
+                        } else {
+                            (a, false)
+                        }
+                    }
+                    (Some((a, _)), None) => (a, false),
+                    (None, Some(b)) => (b, true),
+                };
+                for i in 0..n {
+                    x[i] += t * z[i];
+                }
+                for k in 0..q {
+                    self.u[k] -= t * r[k];
+                }
+                u_p += t;
+                if full {
+                    // Add p: rotate d so that only its first q+1 entries are non-zero.
+                    if q < n && self.add_constraint(&mut d, q, n) {
+                        self.active[q] = p;
+                        self.u[q] = u_p;
+                        q += 1;
+                        // A new active set: what was dependent before may not be now.
+                        self.ignored_bounds = [0; N];
+                        self.ignored_rows = [false; M];
+                    }
+                    continue 'outer;
+                }
+                let Some((_, drop)) = t1 else { break 'outer QpStatus::Infeasible };
+                q = self.drop_constraint(drop, q, n);
+            }
+        };
+        // Original variables and multipliers.
+        for i in 0..n {
+            out.x[i] = x[i] / self.sqrt_w[i];
+        }
+        for k in 0..q {
+            let c = self.active[k] as usize;
+            out.active[k] = self.active[k];
+            out.multiplier[k] = if c < 2 * n { self.u[k] * self.sqrt_w[c / 2] } else { self.u[k] };
+        }
+        out.active_count = q;
+        out.iterations = iterations;
+        out.status = status;
+        out
+    }
+
+    /// Scales the rows, checks the data. `false` on invalid input.
+    fn prepare(&mut self, p: &QpProblem<T, N, M>) -> bool {
+        let (n, m) = (p.n, p.m);
+        for i in 0..n {
+            let w = p.weight[i];
+            if !(w > T::zero()) || !real::is_finite(w) || !real::is_finite(p.reference[i]) {
+                return false;
+            }
+            // NaN bounds are invalid; infinite ones mean "no bound".
+            if p.lower[i].to_f64().is_nan() || p.upper[i].to_f64().is_nan() {
+                return false;
+            }
+            self.sqrt_w[i] = real::sqrt(w);
+        }
+        for k in 0..m {
+            if !real::is_finite(p.rhs[k]) {
+                return false;
+            }
+            let mut s = T::zero();
+            for i in 0..n {
+                let a = p.rows[k][i];
+                if !real::is_finite(a) {
+                    return false;
+                }
+                let v = a / self.sqrt_w[i];
+                self.scaled_rows[k][i] = v;
+                s += v * v;
+            }
+            self.row_norm[k] = real::sqrt(s);
+        }
+        true
+    }
+
+    /// The problem's magnitude, so the tolerance is relative: 1 + max |scaled reference|.
+    /// (Not the rows' `|b| / ‖a‖`: a nearly zero row, such as a barrier between a link that
+    /// cannot move along the normal and an obstacle, would blow it up.)
+    fn scale(&self, p: &QpProblem<T, N, M>, x: &[T; N]) -> T {
+        let mut s = T::zero();
+        for i in 0..p.n {
+            let v = real::abs(x[i]);
+            if v > s {
+                s = v;
+            }
+        }
+        T::one() + s
+    }
+
+    /// Scaled slack `ñ_c · x̃ − b̃_c` (negative when violated).
+    fn scaled_slack(&self, p: &QpProblem<T, N, M>, c: ConstraintId, x: &[T; N]) -> T {
+        let c = c as usize;
+        let n = p.n;
+        if c < 2 * n {
+            let i = c / 2;
+            if c % 2 == 0 { x[i] - p.lower[i] * self.sqrt_w[i] } else { p.upper[i] * self.sqrt_w[i] - x[i] }
+        } else {
+            let k = c - 2 * n;
+            dot(&self.scaled_rows[k], x, n) - p.rhs[k]
+        }
+    }
+
+    fn normal_norm(&self, p: &QpProblem<T, N, M>, c: ConstraintId) -> T {
+        let c = c as usize;
+        if c < 2 * p.n { T::one() } else { self.row_norm[c - 2 * p.n] }
+    }
+
+    /// `d = Jᵀ ñ_c`.
+    fn jt_times_normal(&self, p: &QpProblem<T, N, M>, c: ConstraintId, d: &mut [T; N]) {
+        let c = c as usize;
+        let n = p.n;
+        if c < 2 * n {
+            let i = c / 2;
+            let sign = if c % 2 == 0 { T::one() } else { -T::one() };
+            for k in 0..n {
+                d[k] = sign * self.j[i][k];
+            }
+        } else {
+            let a = &self.scaled_rows[c - 2 * n];
+            for k in 0..n {
+                let mut s = T::zero();
+                for i in 0..n {
+                    s += self.j[i][k] * a[i];
+                }
+                d[k] = s;
+            }
+        }
+    }
+
+    fn is_active(&self, c: ConstraintId, q: usize) -> bool {
+        self.active.iter().take(q).any(|&a| a == c)
+    }
+
+    fn ignore(&mut self, c: ConstraintId, n: usize) {
+        let c = c as usize;
+        if c < 2 * n {
+            self.ignored_bounds[c / 2] |= 1 << (c % 2);
+        } else if let Some(r) = self.ignored_rows.get_mut(c - 2 * n) {
+            *r = true;
+        }
+    }
+
+    fn is_ignored(&self, c: ConstraintId, n: usize) -> bool {
+        let c = c as usize;
+        if c < 2 * n {
+            self.ignored_bounds[c / 2] & (1 << (c % 2)) != 0
+        } else {
+            self.ignored_rows.get(c - 2 * n).copied().unwrap_or(true)
+        }
+    }
+
+    /// The constraint to add next: the first violated one of `warm` (in its order), else the most
+    /// violated by normalised slack (lowest id on ties). Infinite bounds are never violated.
+    fn most_violated(
+        &self,
+        p: &QpProblem<T, N, M>,
+        x: &[T; N],
+        q: usize,
+        warm: &[ConstraintId],
+        tol: T,
+    ) -> Option<(ConstraintId, T)> {
+        let count = p.constraint_count();
+        let violation = |c: ConstraintId| {
+            let norm = self.normal_norm(p, c);
+            if !(norm > T::zero()) {
+                return None;
+            }
+            let s = self.scaled_slack(p, c, x) / norm;
+            // -inf - x = -inf for an absent lower bound: `is_finite` keeps it out.
+            if real::is_finite(s) && s < -tol { Some(s) } else { None }
+        };
+        for &c in warm {
+            if (c as usize) < count
+                && !self.is_active(c, q)
+                && !self.is_ignored(c, p.n)
+                && let Some(s) = violation(c)
+            {
+                return Some((c, s));
+            }
+        }
+        let mut best: Option<(ConstraintId, T)> = None;
+        for c in 0..count {
+            let c = c as ConstraintId;
+            if self.is_active(c, q) || self.is_ignored(c, p.n) {
+                continue;
+            }
+            if let Some(s) = violation(c)
+                && best.is_none_or(|(_, b)| s < b)
+            {
+                best = Some((c, s));
+            }
+        }
+        best
+    }
+
+    /// Givens rotations on columns q..n of J that zero `d[q+1..n]`; then `d[..=q]` is the new
+    /// column of R. Returns `false` for a dependent constraint (nothing added).
+    fn add_constraint(&mut self, d: &mut [T; N], q: usize, n: usize) -> bool {
+        for k in (q + 1..n).rev() {
+            let (a, b) = (d[k - 1], d[k]);
+            if b == T::zero() {
+                continue;
+            }
+            let h = real::hypot(a, b);
+            let (c, s) = (a / h, b / h);
+            d[k - 1] = h;
+            d[k] = T::zero();
+            for i in 0..n {
+                let (t1, t2) = (self.j[i][k - 1], self.j[i][k]);
+                self.j[i][k - 1] = c * t1 + s * t2;
+                self.j[i][k] = c * t2 - s * t1;
+            }
+        }
+        // |d[q]|² = ‖d[q..n]‖² = zᵀñ_p, which the caller checked is not zero: never dependent.
+        if d[q] == T::zero() {
+            return false;
+        }
+        for i in 0..=q {
+            self.r[i][q] = d[i];
+        }
+        for i in q + 1..n {
+            self.r[i][q] = T::zero();
+        }
+        true
+    }
+
+    /// Removes active constraint `l` (of `q`), restores R's triangle by Givens rotations on its
+    /// rows (and the same on J's columns). Returns the new count.
+    fn drop_constraint(&mut self, l: usize, q: usize, n: usize) -> usize {
+        for k in l..q - 1 {
+            self.active[k] = self.active[k + 1];
+            self.u[k] = self.u[k + 1];
+            for i in 0..q {
+                self.r[i][k] = self.r[i][k + 1];
+            }
+        }
+        let q = q - 1;
+        for i in 0..n {
+            self.r[i][q] = T::zero();
+        }
+        for k in l..q {
+            let (a, b) = (self.r[k][k], self.r[k + 1][k]);
+            if b == T::zero() {
+                continue;
+            }
+            let h = real::hypot(a, b);
+            let (c, s) = (a / h, b / h);
+            self.r[k][k] = h;
+            self.r[k + 1][k] = T::zero();
+            for col in k + 1..q {
+                let (t1, t2) = (self.r[k][col], self.r[k + 1][col]);
+                self.r[k][col] = c * t1 + s * t2;
+                self.r[k + 1][col] = c * t2 - s * t1;
+            }
+            for i in 0..n {
+                let (t1, t2) = (self.j[i][k], self.j[i][k + 1]);
+                self.j[i][k] = c * t1 + s * t2;
+                self.j[i][k + 1] = c * t2 - s * t1;
+            }
+        }
+        q
+    }
+}
