@@ -484,7 +484,7 @@ impl<T: Real> SafetyFilter<T> {
         let c = self.config;
         let with_base = input.base_ref.is_some();
         let n = if with_base { MAX_VARS } else { ARM_VARS };
-        self.problem = QpProblem::new(n);
+        self.problem.clear(n);
         let dt = c.dt;
         // Bounds and weights.
         for arm in 0..ARMS {
@@ -541,8 +541,8 @@ impl<T: Real> SafetyFilter<T> {
                 Capsule { a: apply(f, &h.a), b: apply(f, &h.b), radius: h.radius }
             })
         });
-        let mut collect = Collector::new(c.activation_distance);
-        self.pair_count = 0;
+        let statics = self.statics;
+        let mut collect = Collector::new(c.activation_distance, &mut self.pairs);
         // Left × right.
         for a in 0..ARM_BODIES {
             for b in 0..ARM_BODIES {
@@ -559,7 +559,7 @@ impl<T: Real> SafetyFilter<T> {
             for a in 0..ARM_BODIES {
                 let body = Body::Arm { arm: arm as u8, body: a as u8 };
                 let shape = Shape::Capsule(shapes[arm][a]);
-                for (s, (static_shape, owner)) in self.statics.iter().enumerate() {
+                for (s, (static_shape, owner)) in statics.iter().enumerate() {
                     if is_mount_neighbour(arm, a, *owner) {
                         continue;
                     }
@@ -590,7 +590,7 @@ impl<T: Real> SafetyFilter<T> {
                         &Shape::Capsule(shapes[arm][b]),
                     );
                 }
-                for (s, (static_shape, _)) in self.statics.iter().enumerate() {
+                for (s, (static_shape, _)) in statics.iter().enumerate() {
                     collect.test(body, &shape, Body::Static(s as u8), static_shape);
                 }
                 for (o, obstacle) in obstacles.iter().enumerate() {
@@ -603,8 +603,8 @@ impl<T: Real> SafetyFilter<T> {
         if let (Some(h0), Some(h1)) = (held[0], held[1]) {
             collect.test(Body::Held(0), &Shape::Capsule(h0), Body::Held(1), &Shape::Capsule(h1));
         }
-        self.pairs = collect.pairs;
-        self.pair_count = collect.count;
+        let (count, truncated, smallest) = (collect.count, collect.truncated, collect.smallest);
+        self.pair_count = count;
         // Barrier rows.
         for k in 0..self.pair_count {
             let Some(p) = self.pairs[k] else { continue };
@@ -628,7 +628,7 @@ impl<T: Real> SafetyFilter<T> {
             }
             self.problem.push_row(&row, rhs);
         }
-        Ok(Assembly { truncated: collect.truncated, smallest_distance: collect.smallest })
+        Ok(Assembly { truncated, smallest_distance: smallest })
     }
 
     /// World capsules of every arm body.
@@ -716,6 +716,19 @@ fn is_mount_neighbour(arm: usize, body: usize, owner: StaticOwner) -> bool {
     )
 }
 
+/// Euclidean distance from `p` to the box (0 inside), m.
+fn point_box_distance<T: Real>(p: &Vector3<T>, c: &Cuboid<T>) -> T {
+    let local = c.pose.rotation.matrix().transpose() * (p - c.pose.translation.vector);
+    let mut s = T::zero();
+    for i in 0..3 {
+        let e = real::abs(local[i]) - real::abs(c.half_extents[i]);
+        if e > T::zero() {
+            s += e * e;
+        }
+    }
+    real::sqrt(s)
+}
+
 /// A point given in a frame, expressed in the frame's parent.
 fn apply<T: Real>(f: &marc_ik::Pose<T>, p: &Vector3<T>) -> Vector3<T> {
     f.rotation.matrix() * p + f.translation.vector
@@ -744,30 +757,31 @@ fn input_is_finite<T: Real>(input: &FilterInput<'_, T>) -> bool {
     arrays && obstacles && held
 }
 
-/// Collects the nearest pairs within the activation distance into a fixed buffer.
-struct Collector<T: Real> {
+/// Collects the nearest pairs within the activation distance into the filter's fixed buffer.
+struct Collector<'p, T: Real> {
     activation: T,
-    pairs: [Option<Pair<T>>; MAX_PAIRS],
+    pairs: &'p mut [Option<Pair<T>>; MAX_PAIRS],
     count: usize,
     truncated: bool,
     smallest: T,
 }
 
-impl<T: Real> Collector<T> {
-    fn new(activation: T) -> Self {
-        Self {
-            activation,
-            pairs: [None; MAX_PAIRS],
-            count: 0,
-            truncated: false,
-            smallest: T::of(f64::INFINITY),
-        }
+impl<'p, T: Real> Collector<'p, T> {
+    fn new(activation: T, pairs: &'p mut [Option<Pair<T>>; MAX_PAIRS]) -> Self {
+        Self { activation, pairs, count: 0, truncated: false, smallest: T::of(f64::INFINITY) }
     }
 
     fn test(&mut self, a: Body, sa: &Shape<T>, b: Body, sb: &Shape<T>) {
-        // Cheap rejection by bounding spheres.
-        if let (Some(ba), Some(bb)) = (bounding_sphere(sa), bounding_sphere(sb)) {
-            let gap = real::sqrt((ba.center - bb.center).norm_squared()) - ba.radius - bb.radius;
+        // Cheap rejection: A's bounding sphere against B's exact shape for a box (a large deck
+        // or table has a useless bounding sphere), else sphere against sphere.
+        if let Some(ba) = bounding_sphere(sa) {
+            let gap = match sb {
+                Shape::Cuboid(c) => point_box_distance(&ba.center, c) - ba.radius,
+                _ => match bounding_sphere(sb) {
+                    Some(bb) => real::sqrt((ba.center - bb.center).norm_squared()) - ba.radius - bb.radius,
+                    None => T::of(f64::NEG_INFINITY),
+                },
+            };
             if gap > self.activation {
                 return;
             }

@@ -102,6 +102,17 @@ impl<T: Real, const N: usize, const M: usize> QpProblem<T, N, M> {
         }
     }
 
+    /// Empties the problem for `n` variables (unit weights, zero reference, no bounds, no rows)
+    /// without touching the row storage: O(N), not O(N · M).
+    pub fn clear(&mut self, n: usize) {
+        self.n = if n > N { N } else { n };
+        self.m = 0;
+        self.weight = [T::one(); N];
+        self.reference = [T::zero(); N];
+        self.lower = [T::of(f64::NEG_INFINITY); N];
+        self.upper = [T::of(f64::INFINITY); N];
+    }
+
     /// Appends the row `a · x ≥ b`; returns `false` (and adds nothing) when all `M` are in use.
     pub fn push_row(&mut self, a: &[T; N], b: T) -> bool {
         match (self.rows.get_mut(self.m), self.rhs.get_mut(self.m)) {
