@@ -1,6 +1,7 @@
 //! Closed loop: proposals that drive the two arms straight into each other and into the table,
 //! integrated at the control rate through the filter. The true distance between the bodies never
 //! drops below d_safe minus a stated discretisation tolerance, and never reaches zero.
+#![allow(clippy::needless_range_loop)] // joint j of arm a: the indices are the data's structure
 
 mod support;
 

@@ -3,6 +3,7 @@
 //! twist and acceleration limits) our QP matches clarabel, both agree on infeasibility, the KKT
 //! residuals are tiny, safe proposals come back unchanged and every output satisfies every
 //! constraint.
+#![allow(clippy::needless_range_loop)] // variable indices are the data's structure
 
 mod support;
 

@@ -1,6 +1,7 @@
 //! The QP solver against clarabel on random dense problems shaped like the safety filter's:
 //! 14-17 variables, box bounds, up to 64 rows, with degenerate (duplicated, dependent, zero) rows
 //! and infeasible instances on purpose.
+#![allow(clippy::needless_range_loop)] // variable indices are the data's structure
 
 mod support;
 

@@ -477,6 +477,7 @@ impl<T: Real> SafetyFilter<T> {
     }
 
     /// Assembles the cycle's QP into [`problem`](Self::problem). `Err` for non-finite input.
+    #[allow(clippy::needless_range_loop)] // joint i of arm a is variable a·7 + i: indices are the point
     pub fn build_problem(&mut self, input: &FilterInput<'_, T>) -> Result<Assembly<T>, FilterOutcome> {
         if !input_is_finite(input) {
             return Err(FilterOutcome::NonFiniteInput);
@@ -541,67 +542,61 @@ impl<T: Real> SafetyFilter<T> {
                 Capsule { a: apply(f, &h.a), b: apply(f, &h.b), radius: h.radius }
             })
         });
-        let statics = self.statics;
+        // Every body once, with its bounding sphere (computed once per cycle, not per pair).
+        let arm_bodies: [[Candidate<T>; ARM_BODIES]; ARMS] = core::array::from_fn(|arm| {
+            core::array::from_fn(|b| {
+                Candidate::new(Body::Arm { arm: arm as u8, body: b as u8 }, Shape::Capsule(shapes[arm][b]))
+            })
+        });
+        let statics: [Candidate<T>; STATIC_BODIES] =
+            core::array::from_fn(|s| Candidate::new(Body::Static(s as u8), self.statics[s].0));
+        let owners: [StaticOwner; STATIC_BODIES] = core::array::from_fn(|s| self.statics[s].1);
+        let obstacle_list = input.obstacles.get(..input.obstacles.len().min(MAX_OBSTACLES)).unwrap_or(&[]);
+        let mut obstacles = [None; MAX_OBSTACLES];
+        for (o, (slot, obstacle)) in obstacles.iter_mut().zip(obstacle_list.iter()).enumerate() {
+            *slot =
+                Some((Candidate::new(Body::Obstacle(o as u8), obstacle.shape), obstacle.collides_with_held));
+        }
+        let held_bodies =
+            [0, 1].map(|arm| held[arm].map(|h| Candidate::new(Body::Held(arm as u8), Shape::Capsule(h))));
         let mut collect = Collector::new(c.activation_distance, &mut self.pairs);
         // Left × right.
-        for a in 0..ARM_BODIES {
-            for b in 0..ARM_BODIES {
-                collect.test(
-                    Body::Arm { arm: 0, body: a as u8 },
-                    &Shape::Capsule(shapes[0][a]),
-                    Body::Arm { arm: 1, body: b as u8 },
-                    &Shape::Capsule(shapes[1][b]),
-                );
+        for a in &arm_bodies[0] {
+            for b in &arm_bodies[1] {
+                collect.test(a, b);
             }
         }
-        let obstacles = input.obstacles.get(..input.obstacles.len().min(MAX_OBSTACLES)).unwrap_or(&[]);
         for arm in 0..ARMS {
-            for a in 0..ARM_BODIES {
-                let body = Body::Arm { arm: arm as u8, body: a as u8 };
-                let shape = Shape::Capsule(shapes[arm][a]);
-                for (s, (static_shape, owner)) in statics.iter().enumerate() {
-                    if is_mount_neighbour(arm, a, *owner) {
-                        continue;
+            for (a, body) in arm_bodies[arm].iter().enumerate() {
+                for (s, st) in statics.iter().enumerate() {
+                    if !is_mount_neighbour(arm, a, owners[s]) {
+                        collect.test(body, st);
                     }
-                    collect.test(body, &shape, Body::Static(s as u8), static_shape);
                 }
-                for (o, obstacle) in obstacles.iter().enumerate() {
-                    collect.test(body, &shape, Body::Obstacle(o as u8), &obstacle.shape);
+                for (ob, _) in obstacles.iter().flatten() {
+                    collect.test(body, ob);
                 }
             }
-            if let Some(h) = held[arm] {
-                let body = Body::Held(arm as u8);
-                let shape = Shape::Capsule(h);
-                let other = 1 - arm;
-                for b in 0..ARM_BODIES {
-                    collect.test(
-                        body,
-                        &shape,
-                        Body::Arm { arm: other as u8, body: b as u8 },
-                        &Shape::Capsule(shapes[other][b]),
-                    );
+            if let Some(h) = &held_bodies[arm] {
+                for b in &arm_bodies[1 - arm] {
+                    collect.test(h, b);
                 }
                 // Own arm: links 1-5 (link 6, 7 and the gripper hold it).
-                for b in 0..5 {
-                    collect.test(
-                        body,
-                        &shape,
-                        Body::Arm { arm: arm as u8, body: b as u8 },
-                        &Shape::Capsule(shapes[arm][b]),
-                    );
+                for b in arm_bodies[arm].iter().take(5) {
+                    collect.test(h, b);
                 }
-                for (s, (static_shape, _)) in statics.iter().enumerate() {
-                    collect.test(body, &shape, Body::Static(s as u8), static_shape);
+                for st in &statics {
+                    collect.test(h, st);
                 }
-                for (o, obstacle) in obstacles.iter().enumerate() {
-                    if obstacle.collides_with_held {
-                        collect.test(body, &shape, Body::Obstacle(o as u8), &obstacle.shape);
+                for (ob, with_held) in obstacles.iter().flatten() {
+                    if *with_held {
+                        collect.test(h, ob);
                     }
                 }
             }
         }
-        if let (Some(h0), Some(h1)) = (held[0], held[1]) {
-            collect.test(Body::Held(0), &Shape::Capsule(h0), Body::Held(1), &Shape::Capsule(h1));
+        if let (Some(h0), Some(h1)) = (&held_bodies[0], &held_bodies[1]) {
+            collect.test(h0, h1);
         }
         let (count, truncated, smallest) = (collect.count, collect.truncated, collect.smallest);
         self.pair_count = count;
@@ -632,6 +627,7 @@ impl<T: Real> SafetyFilter<T> {
     }
 
     /// World capsules of every arm body.
+    #[allow(clippy::needless_range_loop)]
     fn arm_shapes(&self, frames: &[LinkFrames<T>; ARMS]) -> [[Capsule<T>; ARM_BODIES]; ARMS] {
         let mut out =
             [[Capsule { a: Vector3::zeros(), b: Vector3::zeros(), radius: T::zero() }; ARM_BODIES]; ARMS];
@@ -757,6 +753,20 @@ fn input_is_finite<T: Real>(input: &FilterInput<'_, T>) -> bool {
     arrays && obstacles && held
 }
 
+/// A body of this cycle with its shape and bounding sphere.
+#[derive(Clone, Copy, Debug)]
+struct Candidate<T: Real> {
+    body: Body,
+    shape: Shape<T>,
+    sphere: Option<super::geometry::Sphere<T>>,
+}
+
+impl<T: Real> Candidate<T> {
+    fn new(body: Body, shape: Shape<T>) -> Self {
+        Self { body, sphere: bounding_sphere(&shape), shape }
+    }
+}
+
 /// Collects the nearest pairs within the activation distance into the filter's fixed buffer.
 struct Collector<'p, T: Real> {
     activation: T,
@@ -771,21 +781,21 @@ impl<'p, T: Real> Collector<'p, T> {
         Self { activation, pairs, count: 0, truncated: false, smallest: T::of(f64::INFINITY) }
     }
 
-    fn test(&mut self, a: Body, sa: &Shape<T>, b: Body, sb: &Shape<T>) {
+    fn test(&mut self, a: &Candidate<T>, b: &Candidate<T>) {
         // Cheap rejection: A's bounding sphere against B's exact shape for a box (a large deck
         // or table has a useless bounding sphere), else sphere against sphere.
-        if let Some(ba) = bounding_sphere(sa) {
-            let gap = match sb {
-                Shape::Cuboid(c) => point_box_distance(&ba.center, c) - ba.radius,
-                _ => match bounding_sphere(sb) {
-                    Some(bb) => real::sqrt((ba.center - bb.center).norm_squared()) - ba.radius - bb.radius,
-                    None => T::of(f64::NEG_INFINITY),
-                },
+        if let Some(ba) = &a.sphere {
+            let gap = match (&b.shape, &b.sphere) {
+                (Shape::Cuboid(c), _) => point_box_distance(&ba.center, c) - ba.radius,
+                (_, Some(bb)) => real::sqrt((ba.center - bb.center).norm_squared()) - ba.radius - bb.radius,
+                (_, None) => T::of(f64::NEG_INFINITY),
             };
             if gap > self.activation {
                 return;
             }
         }
+        let (sa, sb) = (&a.shape, &b.shape);
+        let (a, b) = (a.body, b.body);
         let Some(prox) = proximity(sa, sb) else { return };
         if prox.distance < self.smallest {
             self.smallest = prox.distance;

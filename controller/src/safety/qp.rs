@@ -132,7 +132,7 @@ impl<T: Real, const N: usize, const M: usize> QpProblem<T, N, M> {
         let n = self.n;
         if c < 2 * n {
             let i = c / 2;
-            if c % 2 == 0 { x[i] - self.lower[i] } else { self.upper[i] - x[i] }
+            if c.is_multiple_of(2) { x[i] - self.lower[i] } else { self.upper[i] - x[i] }
         } else if c - 2 * n < self.m {
             let k = c - 2 * n;
             dot(&self.rows[k], x, n) - self.rhs[k]
@@ -429,7 +429,11 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
         let n = p.n;
         if c < 2 * n {
             let i = c / 2;
-            if c % 2 == 0 { x[i] - p.lower[i] * self.sqrt_w[i] } else { p.upper[i] * self.sqrt_w[i] - x[i] }
+            if c.is_multiple_of(2) {
+                x[i] - p.lower[i] * self.sqrt_w[i]
+            } else {
+                p.upper[i] * self.sqrt_w[i] - x[i]
+            }
         } else {
             let k = c - 2 * n;
             dot(&self.scaled_rows[k], x, n) - p.rhs[k]
@@ -447,7 +451,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
         let n = p.n;
         if c < 2 * n {
             let i = c / 2;
-            let sign = if c % 2 == 0 { T::one() } else { -T::one() };
+            let sign = if c.is_multiple_of(2) { T::one() } else { -T::one() };
             for k in 0..n {
                 d[k] = sign * self.j[i][k];
             }

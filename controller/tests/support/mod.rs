@@ -1,5 +1,5 @@
 //! Shared test helpers: a seeded RNG and the clarabel oracle for QP problems.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
@@ -102,7 +102,7 @@ fn polish<const N: usize, const M: usize>(p: &QpProblem<f64, N, M>, raw: &[f64])
         if c < 2 * n {
             let mut a = vec![0.0; n];
             let i = c / 2;
-            if c % 2 == 0 {
+            if c.is_multiple_of(2) {
                 a[i] = 1.0;
                 (a, p.lower[i])
             } else {
@@ -214,7 +214,7 @@ pub fn kkt<const N: usize, const M: usize>(
         comp = comp.max((u * p.slack(c, &sol.x)).abs());
         let c = c as usize;
         if c < 2 * n {
-            let sign = if c % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if c.is_multiple_of(2) { 1.0 } else { -1.0 };
             grad[c / 2] -= u * sign;
         } else {
             for i in 0..n {
