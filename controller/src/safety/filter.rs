@@ -232,7 +232,8 @@ pub struct FilterReport<T> {
     pub active_constraints: u8,
     /// Active barrier rows among them.
     pub active_pairs: u8,
-    /// Pairs that entered the QP.
+    /// Barrier rows in the QP (pairs within the activation distance, less those the speed and
+    /// limit bounds already make unreachable this cycle).
     pub pairs_in_qp: u8,
     /// More pairs were closer than the activation distance than fit; the farthest were left out.
     pub pairs_truncated: bool,
@@ -279,6 +280,8 @@ pub struct SafetyFilter<T: Real> {
     problem: QpProblem<T, MAX_VARS, MAX_PAIRS>,
     pairs: [Option<Pair<T>>; MAX_PAIRS],
     pair_count: usize,
+    /// QP row r is the barrier of pair `row_pair[r]` (rows implied by the bounds are left out).
+    row_pair: [u8; MAX_PAIRS],
     /// Last cycle's active barrier pairs, to warm-start the next solve.
     warm_pairs: [Option<(Body, Body)>; MAX_VARS],
     warm_bounds: [ConstraintId; MAX_VARS],
@@ -323,6 +326,7 @@ impl<T: Real> SafetyFilter<T> {
             problem: QpProblem::new(ARM_VARS),
             pairs: [None; MAX_PAIRS],
             pair_count: 0,
+            row_pair: [0; MAX_PAIRS],
             warm_pairs: [None; MAX_VARS],
             warm_bounds: [0; MAX_VARS],
             warm_bound_count: 0,
@@ -367,7 +371,7 @@ impl<T: Real> SafetyFilter<T> {
                 return self.fallback(input, report);
             }
         };
-        report.pairs_in_qp = self.pair_count as u8;
+        report.pairs_in_qp = self.problem.m as u8;
         report.pairs_truncated = assembled.truncated;
         report.smallest_distance = assembled.smallest_distance;
         // Warm start: last cycle's active bounds, and the rows of pairs that were active.
@@ -382,8 +386,8 @@ impl<T: Real> SafetyFilter<T> {
                 warm_len += 1;
             }
         }
-        for (k, pair) in self.pairs.iter().take(self.pair_count).enumerate() {
-            let Some(p) = pair else { continue };
+        for (k, &pair) in self.row_pair.iter().take(self.problem.m).enumerate() {
+            let Some(Some(p)) = self.pairs.get(pair as usize) else { continue };
             if self.warm_pairs.iter().flatten().any(|&(a, b)| a == p.a && b == p.b)
                 && let Some(w) = warm.get_mut(warm_len)
             {
@@ -415,7 +419,9 @@ impl<T: Real> SafetyFilter<T> {
                     *w = c as ConstraintId;
                     self.warm_bound_count += 1;
                 }
-            } else if let Some(Some(p)) = self.pairs.get(c - 2 * n) {
+            } else if let Some(Some(p)) =
+                self.row_pair.get(c - 2 * n).and_then(|&k| self.pairs.get(k as usize))
+            {
                 report.active_pairs += 1;
                 if let Some(w) = self.warm_pairs.get_mut(pair_slot) {
                     *w = Some((p.a, p.b));
@@ -621,6 +627,20 @@ impl<T: Real> SafetyFilter<T> {
             if lever <= dt * T::of(1e-6) {
                 continue;
             }
+            // Implied by the bounds: even the worst motion inside the speed / limit box cannot
+            // close the gap this cycle (min over the box of a·q̇ ≥ b). Exact presolve: the
+            // optimum does not change, the QP gets smaller.
+            let mut worst = T::zero();
+            for i in 0..n {
+                let (lo, hi) = (row[i] * self.problem.lower[i], row[i] * self.problem.upper[i]);
+                worst += min(lo, hi);
+            }
+            if worst >= rhs {
+                continue;
+            }
+            if let Some(slot) = self.row_pair.get_mut(self.problem.m) {
+                *slot = k as u8;
+            }
             self.problem.push_row(&row, rhs);
         }
         Ok(Assembly { truncated, smallest_distance: smallest })
@@ -664,10 +684,13 @@ impl<T: Real> SafetyFilter<T> {
             Body::Static(_) | Body::Obstacle(_) => (None, Link::Base),
         };
         if let Some(arm) = arm {
-            let j = frames[arm].point_jacobian(link, p);
+            // nᵀ (a_j × (p − o_j)) = a_j · ((p − o_j) × n): the Jacobian column of joint j at p,
+            // projected on the normal, without building the 3x7 matrix.
+            let f = &frames[arm];
             for col in 0..link.index() {
-                let v = Vector3::new(j[(0, col)], j[(1, col)], j[(2, col)]);
-                row[arm * ARM_DOF + col] += scale * n.dot(&v);
+                if let (Some(a), Some(o)) = (f.joint_axis(col + 1), f.joint_position(col + 1)) {
+                    row[arm * ARM_DOF + col] += scale * a.dot(&(p - o).cross(n));
+                }
             }
         }
         if base && !matches!(body, Body::Obstacle(_)) {

@@ -198,6 +198,9 @@ pub struct QpSolver<T, const N: usize, const M: usize> {
     /// the active ones (bit 0: lower bound / row, bit 1: upper bound).
     ignored_bounds: [u8; N],
     ignored_rows: [bool; M],
+    /// Active flags, so the violation scan does not search the active list (bits as above).
+    active_bounds: [u8; N],
+    active_rows: [bool; M],
 }
 
 impl<T: Real, const N: usize, const M: usize> Default for QpSolver<T, N, M> {
@@ -221,6 +224,8 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
             u: [z; N],
             ignored_bounds: [0; N],
             ignored_rows: [false; M],
+            active_bounds: [0; N],
+            active_rows: [false; M],
         }
     }
 
@@ -268,13 +273,19 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
         }
         self.ignored_bounds = [0; N];
         self.ignored_rows = [false; M];
-        // A dependent constraint violated by less than this is rounding, not infeasibility.
-        let rounding = tol * T::of(8.0);
+        self.active_bounds = [0; N];
+        self.active_rows = [false; M];
+        // A dependent constraint violated by less than this (normalised, eps^¾ · scale; f64
+        // 1.8e-12, f32 6.4e-6) is numerically ambiguous, not infeasible: after a few
+        // near-degenerate steps the slack of a constraint exactly implied by the active ones
+        // carries ~1e-13 of noise in f64.
+        let eps_3_2 = T::EPSILON * real::sqrt(T::EPSILON);
+        let rounding = real::sqrt(eps_3_2) * self.scale(problem, &x);
         let mut q = 0usize;
         let mut iterations = 0u32;
         let status = 'outer: loop {
             // Step 1: the most violated constraint (warm-start ids first).
-            let Some((p, _)) = self.most_violated(problem, &x, q, warm, tol) else {
+            let Some((p, _)) = self.most_violated(problem, &x, warm, tol) else {
                 break QpStatus::Solved;
             };
             let mut u_p = T::zero();
@@ -317,9 +328,11 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                 let norm_p = self.normal_norm(problem, p);
                 // ‖z‖ ≤ 100 eps · ‖ñ_p‖: p lies in the span of the active normals to rounding.
                 let z_is_zero = z_dot_np <= T::EPSILON * T::EPSILON * T::of(1e4) * norm_p * norm_p;
-                // A dependent p violated only at rounding level: set it aside. A dual step for it
-                // would be a division by rounding noise (steps of 1e17 were seen).
-                if z_is_zero && -self.scaled_slack(problem, p, &x) <= rounding * norm_p {
+                // A (nearly) dependent p violated only at rounding level: set it aside. Its step
+                // would divide rounding noise by rounding noise (steps of 1e17 were seen): both
+                // tests are looser than the strict one above (‖z‖ ≤ eps^¾ · ‖ñ_p‖).
+                let nearly_dependent = z_dot_np <= eps_3_2 * norm_p * norm_p;
+                if nearly_dependent && -self.scaled_slack(problem, p, &x) <= rounding * norm_p {
                     self.ignore(p, n);
                     continue 'outer;
                 }
@@ -349,6 +362,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                     // Add p: rotate d so that only its first q+1 entries are non-zero.
                     if q < n && self.add_constraint(&mut d, q, n) {
                         self.active[q] = p;
+                        self.set_active(p, n, true);
                         self.u[q] = u_p;
                         q += 1;
                         // A new active set: what was dependent before may not be now.
@@ -358,6 +372,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                     continue 'outer;
                 }
                 let Some((_, drop)) = t1 else { break 'outer QpStatus::Infeasible };
+                self.set_active(self.active[drop], n, false);
                 q = self.drop_constraint(drop, q, n);
             }
         };
@@ -467,8 +482,26 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
         }
     }
 
-    fn is_active(&self, c: ConstraintId, q: usize) -> bool {
-        self.active.iter().take(q).any(|&a| a == c)
+    fn is_active(&self, c: ConstraintId, n: usize) -> bool {
+        let c = c as usize;
+        if c < 2 * n {
+            self.active_bounds[c / 2] & (1 << (c % 2)) != 0
+        } else {
+            self.active_rows.get(c - 2 * n).copied().unwrap_or(false)
+        }
+    }
+
+    fn set_active(&mut self, c: ConstraintId, n: usize, on: bool) {
+        let c = c as usize;
+        if c < 2 * n {
+            if on {
+                self.active_bounds[c / 2] |= 1 << (c % 2);
+            } else {
+                self.active_bounds[c / 2] &= !(1 << (c % 2));
+            }
+        } else if let Some(r) = self.active_rows.get_mut(c - 2 * n) {
+            *r = on;
+        }
     }
 
     fn ignore(&mut self, c: ConstraintId, n: usize) {
@@ -495,7 +528,6 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
         &self,
         p: &QpProblem<T, N, M>,
         x: &[T; N],
-        q: usize,
         warm: &[ConstraintId],
         tol: T,
     ) -> Option<(ConstraintId, T)> {
@@ -511,7 +543,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
         };
         for &c in warm {
             if (c as usize) < count
-                && !self.is_active(c, q)
+                && !self.is_active(c, p.n)
                 && !self.is_ignored(c, p.n)
                 && let Some(s) = violation(c)
             {
@@ -521,7 +553,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
         let mut best: Option<(ConstraintId, T)> = None;
         for c in 0..count {
             let c = c as ConstraintId;
-            if self.is_active(c, q) || self.is_ignored(c, p.n) {
+            if self.is_active(c, p.n) || self.is_ignored(c, p.n) {
                 continue;
             }
             if let Some(s) = violation(c)
