@@ -39,8 +39,7 @@ fn obstacles() -> [Obstacle<f64>; 2] {
 }
 
 fn filter() -> SafetyFilter<f64> {
-    let mut c = FilterConfig::<f64>::default_100hz();
-    c.activation_distance = 0.25;
+    let c = FilterConfig::<f64>::default_100hz();
     SafetyFilter::new(
         ArmModel::new(&LEFT_ARM).expect("l"),
         ArmModel::new(&RIGHT_ARM).expect("r"),

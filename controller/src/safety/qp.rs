@@ -405,6 +405,11 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
             }
             self.sqrt_w[i] = real::sqrt(w);
         }
+        // One division per variable, not per row entry.
+        let mut inv_sqrt_w = [T::one(); N];
+        for i in 0..n {
+            inv_sqrt_w[i] = T::one() / self.sqrt_w[i];
+        }
         for k in 0..m {
             if !real::is_finite(p.rhs[k]) {
                 return false;
@@ -415,7 +420,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                 if !real::is_finite(a) {
                     return false;
                 }
-                let v = a / self.sqrt_w[i];
+                let v = a * inv_sqrt_w[i];
                 self.scaled_rows[k][i] = v;
                 s += v * v;
             }
