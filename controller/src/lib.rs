@@ -1,9 +1,14 @@
 //! # marc-controller: the control cycle robot firmware links
 //!
-//! `#![no_std]`, no allocation, no clock, no global state. This crate will hold the control
-//! cycle of `../shared/DESIGN.md` (bundle loading, observation builders, fixed-size policies, the
-//! phase machine and the QP safety filter). Today it provides the robot model the cycle runs on:
-//! the shipped arms, built from the `const` specs of [`marc_ik`].
+//! `#![no_std]`, no allocation, no clock, no global state: the control cycle of
+//! `../shared/DESIGN.md`. Present today:
+//!
+//! - [`safety`]: the QP safety filter (step 5 of the cycle): proximity geometry, the robot's
+//!   collision model, a Goldfarb-Idnani QP solver and [`safety::SafetyFilter`];
+//! - [`RobotArms`]: the shipped arms, built from the `const` specs of [`marc_ik`].
+//!
+//! Still to come (see the open issues): bundle loading, observation builders, fixed-size
+//! policies, the phase machine and `Controller::step`.
 #![no_std]
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
