@@ -316,7 +316,14 @@ pub fn closest_points_segments<T: Real>(
             let c1 = lerp(p1, q1, s0);
             let (t, c2) = closest_point_segment(&c1, p2, q2);
             let (s, c1) = closest_point_segment(&c2, p1, q1);
-            consider(candidate(s, t, c1, c2));
+            let found = candidate(s, t, c1, c2);
+            // Well away from parallel (angle > ~1e-3 rad) this clamp-and-project sequence is
+            // Ericson's exact method for the convex quadratic over the parameter square; the
+            // edge candidates below only matter for (nearly) parallel or degenerate segments.
+            if nn > T::of(1e-6) * norm_sq(&d1) * norm_sq(&d2) {
+                return found;
+            }
+            consider(found);
         }
     }
     // The four edges of the parameter square.

@@ -190,7 +190,9 @@ pub struct QpSolver<T, const N: usize, const M: usize> {
     scaled_rows: [[T; N]; M],
     /// ‖scaled row‖ (bounds have norm 1).
     row_norm: [T; M],
-    j: [[T; N]; N],
+    /// `J` stored by columns: `jt[k]` is column k of J (every J operation works on columns, so
+    /// this keeps them contiguous).
+    jt: [[T; N]; N],
     r: [[T; N]; N],
     active: [ConstraintId; N],
     u: [T; N],
@@ -218,7 +220,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
             sqrt_w: [T::one(); N],
             scaled_rows: [[z; N]; M],
             row_norm: [T::one(); M],
-            j: [[z; N]; N],
+            jt: [[z; N]; N],
             r: [[z; N]; N],
             active: [0; N],
             u: [z; N],
@@ -266,7 +268,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                 return out;
             }
         }
-        for (row, col) in self.j.iter_mut().enumerate() {
+        for (row, col) in self.jt.iter_mut().enumerate() {
             for (k, v) in col.iter_mut().enumerate() {
                 *v = if row == k { T::one() } else { T::zero() };
             }
@@ -302,8 +304,9 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                 let mut z_dot_np = T::zero();
                 for k in q..n {
                     z_dot_np += d[k] * d[k];
+                    let col = &self.jt[k];
                     for i in 0..n {
-                        z[i] += self.j[i][k] * d[k];
+                        z[i] += col[i] * d[k];
                     }
                 }
                 // r = R⁻¹ d[..q]: how the active multipliers change per unit of u_p.
@@ -473,16 +476,12 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
             let i = c / 2;
             let sign = if c.is_multiple_of(2) { T::one() } else { -T::one() };
             for k in 0..n {
-                d[k] = sign * self.j[i][k];
+                d[k] = sign * self.jt[k][i];
             }
         } else {
             let a = &self.scaled_rows[c - 2 * n];
             for k in 0..n {
-                let mut s = T::zero();
-                for i in 0..n {
-                    s += self.j[i][k] * a[i];
-                }
-                d[k] = s;
+                d[k] = dot(&self.jt[k], a, n);
             }
         }
     }
@@ -583,9 +582,9 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
             d[k - 1] = h;
             d[k] = T::zero();
             for i in 0..n {
-                let (t1, t2) = (self.j[i][k - 1], self.j[i][k]);
-                self.j[i][k - 1] = c * t1 + s * t2;
-                self.j[i][k] = c * t2 - s * t1;
+                let (t1, t2) = (self.jt[k - 1][i], self.jt[k][i]);
+                self.jt[k - 1][i] = c * t1 + s * t2;
+                self.jt[k][i] = c * t2 - s * t1;
             }
         }
         // |d[q]|² = ‖d[q..n]‖² = zᵀñ_p, which the caller checked is not zero: never dependent.
@@ -630,9 +629,9 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                 self.r[k + 1][col] = c * t2 - s * t1;
             }
             for i in 0..n {
-                let (t1, t2) = (self.j[i][k], self.j[i][k + 1]);
-                self.j[i][k] = c * t1 + s * t2;
-                self.j[i][k + 1] = c * t2 - s * t1;
+                let (t1, t2) = (self.jt[k][i], self.jt[k + 1][i]);
+                self.jt[k][i] = c * t1 + s * t2;
+                self.jt[k + 1][i] = c * t2 - s * t1;
             }
         }
         q
