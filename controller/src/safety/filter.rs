@@ -735,8 +735,8 @@ fn is_mount_neighbour(arm: usize, body: usize, owner: StaticOwner) -> bool {
     )
 }
 
-/// Euclidean distance from `p` to the box (0 inside), m.
-fn point_box_distance<T: Real>(p: &Vector3<T>, c: &Cuboid<T>) -> T {
+/// Squared Euclidean distance from `p` to the box (0 inside), m².
+fn point_box_distance_squared<T: Real>(p: &Vector3<T>, c: &Cuboid<T>) -> T {
     let local = c.pose.rotation.matrix().transpose() * (p - c.pose.translation.vector);
     let mut s = T::zero();
     for i in 0..3 {
@@ -745,7 +745,7 @@ fn point_box_distance<T: Real>(p: &Vector3<T>, c: &Cuboid<T>) -> T {
             s += e * e;
         }
     }
-    real::sqrt(s)
+    s
 }
 
 /// A point given in a frame, expressed in the frame's parent.
@@ -807,13 +807,21 @@ impl<'p, T: Real> Collector<'p, T> {
     fn test(&mut self, a: &Candidate<T>, b: &Candidate<T>) {
         // Cheap rejection: A's bounding sphere against B's exact shape for a box (a large deck
         // or table has a useless bounding sphere), else sphere against sphere.
+        // Compared squared (no square root): distance − radii > activation ⇔
+        // distance² > (activation + radii)², all terms non-negative.
         if let Some(ba) = &a.sphere {
-            let gap = match (&b.shape, &b.sphere) {
-                (Shape::Cuboid(c), _) => point_box_distance(&ba.center, c) - ba.radius,
-                (_, Some(bb)) => real::sqrt((ba.center - bb.center).norm_squared()) - ba.radius - bb.radius,
-                (_, None) => T::of(f64::NEG_INFINITY),
+            let far = match (&b.shape, &b.sphere) {
+                (Shape::Cuboid(c), _) => {
+                    let reach = self.activation + ba.radius;
+                    point_box_distance_squared(&ba.center, c) > reach * reach
+                }
+                (_, Some(bb)) => {
+                    let reach = self.activation + ba.radius + bb.radius;
+                    (ba.center - bb.center).norm_squared() > reach * reach
+                }
+                (_, None) => false,
             };
-            if gap > self.activation {
+            if far {
                 return;
             }
         }

@@ -447,6 +447,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     }
 
     /// Scaled slack `ñ_c · x̃ − b̃_c` (negative when violated).
+    #[inline]
     fn scaled_slack(&self, p: &QpProblem<T, N, M>, c: ConstraintId, x: &[T; N]) -> T {
         let c = c as usize;
         let n = p.n;
@@ -554,18 +555,36 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                 return Some((c, s));
             }
         }
+        // Full scan, in id order (lowest id wins ties): bounds first, then rows; the same
+        // choice as evaluating `violation` for every id, without a call per constraint.
         let mut best: Option<(ConstraintId, T)> = None;
-        for c in 0..count {
-            let c = c as ConstraintId;
-            if self.is_active(c, p.n) || self.is_ignored(c, p.n) {
-                continue;
-            }
-            if let Some(s) = violation(c)
-                && best.is_none_or(|(_, b)| s < b)
+        let n = p.n;
+        for i in 0..n {
+            let w = self.sqrt_w[i];
+            let flags = self.active_bounds[i] | self.ignored_bounds[i];
+            // Lower bound (id 2i), then upper (2i + 1); ±∞ bounds give ±∞ slacks (never chosen).
+            let lower = x[i] - p.lower[i] * w;
+            if flags & 1 == 0 && real::is_finite(lower) && lower < -tol && best.is_none_or(|(_, b)| lower < b)
             {
-                best = Some((c, s));
+                best = Some(((2 * i) as ConstraintId, lower));
+            }
+            let upper = p.upper[i] * w - x[i];
+            if flags & 2 == 0 && real::is_finite(upper) && upper < -tol && best.is_none_or(|(_, b)| upper < b)
+            {
+                best = Some(((2 * i + 1) as ConstraintId, upper));
             }
         }
+        for k in 0..p.m {
+            let norm = self.row_norm[k];
+            if self.active_rows[k] || self.ignored_rows[k] || !(norm > T::zero()) {
+                continue;
+            }
+            let s = (dot(&self.scaled_rows[k], x, n) - p.rhs[k]) / norm;
+            if real::is_finite(s) && s < -tol && best.is_none_or(|(_, b)| s < b) {
+                best = Some(((2 * n + k) as ConstraintId, s));
+            }
+        }
+        let _ = count;
         best
     }
 
