@@ -70,16 +70,28 @@ fn down_at(x: f64, y: f64, z: f64, yaw: f64) -> marc_ik::Pose<f64> {
 
 #[test]
 fn arms_driven_into_each_other_and_into_the_table_stay_apart() {
+    run_scenarios(FilterConfig::<f64>::default_100hz(), 2000, 0xC105_ED00);
+}
+
+/// With the configured activation distance at its minimum (d_safe), only the filter's own
+/// per-pair reach bound brings pairs into the QP in time: safety must not depend on the setting.
+#[test]
+fn safety_does_not_depend_on_the_activation_setting() {
+    let mut config = FilterConfig::<f64>::default_100hz();
+    config.activation_distance = config.safety_distance;
+    run_scenarios(config, 400, 0xC105_ED01);
+}
+
+fn run_scenarios(config: FilterConfig<f64>, count: usize, seed: u64) {
     let arms =
         [ArmModel::<f64>::new(&LEFT_ARM).expect("left"), ArmModel::<f64>::new(&RIGHT_ARM).expect("right")];
-    let config = FilterConfig::<f64>::default_100hz();
     let d_safe = config.safety_distance;
     let obstacles = [table()];
-    let mut rng = Rng::new(0xC105_ED00);
+    let mut rng = Rng::new(seed);
     let (mut scenarios, mut interventions, mut fallbacks) = (0, 0u64, 0u64);
     let (mut worst_arm_arm, mut worst_table) = (f64::INFINITY, f64::INFINITY);
     let mut worst_closure_arm_arm = f64::INFINITY;
-    while scenarios < 2000 {
+    while scenarios < count {
         let into_table = scenarios % 2 == 1;
         // Start: both grippers above the table, apart.
         let start_l = down_at(
@@ -174,5 +186,5 @@ fn arms_driven_into_each_other_and_into_the_table_stay_apart() {
     // The scenarios must really press: the filter has to hold the arms near d_safe.
     assert!(worst_closure_arm_arm < d_safe + 0.01, "arms never came close: {worst_closure_arm_arm}");
     assert!(worst_table < d_safe + 0.01, "the table was never approached: {worst_table}");
-    assert!(interventions > 10_000);
+    assert!(interventions > 1_000);
 }

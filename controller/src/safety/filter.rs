@@ -14,8 +14,10 @@
 //!
 //! Pairs: left-arm bodies × right-arm bodies (all 64), each arm's bodies × the robot's static
 //! bodies (minus the jointed neighbours: links 1-2 on their own mount), each arm × the scene's
-//! obstacles, and a held object × everything it can touch. At most [`MAX_PAIRS`] enter the QP:
-//! the nearest, and the report says when more were close.
+//! obstacles, and a held object × everything it can touch. A pair enters when it is closer than
+//! the activation distance or than d_safe plus how far its two bodies can move this cycle (so a
+//! pair left out cannot reach d_safe before the next cycle looks again). At most [`MAX_PAIRS`]
+//! enter the QP: the nearest, and the report says when more were close.
 //!
 //! Anything but [`FilterOutcome::Solved`] returns the fallback: brake towards zero velocity (at
 //! the acceleration limit when one is configured, else at once), with the reason.
@@ -51,7 +53,10 @@ pub struct FilterConfig<T> {
     pub dt: T,
     /// Smallest allowed distance between bodies, d_safe, m.
     pub safety_distance: T,
-    /// Pairs closer than this enter the QP, m (≥ d_safe).
+    /// Pairs closer than this enter the QP, m (≥ d_safe). A minimum: a pair whose bodies can
+    /// close the gap down to d_safe within one cycle (bounded by the joint speed box and each
+    /// joint's lever arm to the body) enters whatever this says, so a small value costs no
+    /// safety.
     pub activation_distance: T,
     /// Barrier rate γ in (0, 1]: the fraction of the distance above d_safe that one cycle may
     /// close.
@@ -548,24 +553,68 @@ impl<T: Real> SafetyFilter<T> {
                 Capsule { a: apply(f, &h.a), b: apply(f, &h.b), radius: h.radius }
             })
         });
+        // How far each body's points can move this cycle within the bounds just set (m): a pair
+        // farther apart than d_safe plus both reaches cannot get within d_safe before the next
+        // cycle, so it may stay out of the QP; a nearer one must be in, whatever the configured
+        // activation distance (which is then only a minimum).
+        let reach_of = |arm: usize, link: Link, cap: &Capsule<T>| -> T {
+            let f = &frames[arm];
+            let mut speed = T::zero();
+            for j in 0..link.index() {
+                let i = arm * ARM_DOF + j;
+                let v = max(real::abs(self.problem.lower[i]), real::abs(self.problem.upper[i]));
+                if let Some(o) = f.joint_position(j + 1) {
+                    let lever =
+                        max(real::sqrt((cap.a - o).norm_squared()), real::sqrt((cap.b - o).norm_squared()))
+                            + real::abs(cap.radius);
+                    speed += v * lever;
+                }
+            }
+            speed * dt
+        };
+        // The base twist moves every robot body relative to the obstacles.
+        let base_reach = |cap_extent: T| -> T {
+            if !with_base {
+                return T::zero();
+            }
+            let b = |k: usize| {
+                max(real::abs(self.problem.lower[ARM_VARS + k]), real::abs(self.problem.upper[ARM_VARS + k]))
+            };
+            (b(0) + b(1) + b(2) * cap_extent) * dt
+        };
+        let extent = |s: &Shape<T>| match bounding_sphere(s) {
+            Some(sp) => real::sqrt(sp.center.x * sp.center.x + sp.center.y * sp.center.y) + sp.radius,
+            None => T::zero(),
+        };
         // Every body once, with its bounding sphere (computed once per cycle, not per pair).
         let arm_bodies: [[Candidate<T>; ARM_BODIES]; ARMS] = core::array::from_fn(|arm| {
             core::array::from_fn(|b| {
-                Candidate::new(Body::Arm { arm: arm as u8, body: b as u8 }, Shape::Capsule(shapes[arm][b]))
+                let shape = Shape::Capsule(shapes[arm][b]);
+                let reach = reach_of(arm, body_link(b), &shapes[arm][b]) + base_reach(extent(&shape));
+                Candidate::new(Body::Arm { arm: arm as u8, body: b as u8 }, shape, reach)
             })
         });
-        let statics: [Candidate<T>; STATIC_BODIES] =
-            core::array::from_fn(|s| Candidate::new(Body::Static(s as u8), self.statics[s].0));
+        let statics: [Candidate<T>; STATIC_BODIES] = core::array::from_fn(|s| {
+            let shape = self.statics[s].0;
+            Candidate::new(Body::Static(s as u8), shape, base_reach(extent(&shape)))
+        });
         let owners: [StaticOwner; STATIC_BODIES] = core::array::from_fn(|s| self.statics[s].1);
         let obstacle_list = input.obstacles.get(..input.obstacles.len().min(MAX_OBSTACLES)).unwrap_or(&[]);
         let mut obstacles = [None; MAX_OBSTACLES];
         for (o, (slot, obstacle)) in obstacles.iter_mut().zip(obstacle_list.iter()).enumerate() {
-            *slot =
-                Some((Candidate::new(Body::Obstacle(o as u8), obstacle.shape), obstacle.collides_with_held));
+            *slot = Some((
+                Candidate::new(Body::Obstacle(o as u8), obstacle.shape, T::zero()),
+                obstacle.collides_with_held,
+            ));
         }
-        let held_bodies =
-            [0, 1].map(|arm| held[arm].map(|h| Candidate::new(Body::Held(arm as u8), Shape::Capsule(h))));
-        let mut collect = Collector::new(c.activation_distance, &mut self.pairs);
+        let held_bodies = [0, 1].map(|arm| {
+            held[arm].map(|h| {
+                let shape = Shape::Capsule(h);
+                let reach = reach_of(arm, Link::L7, &h) + base_reach(extent(&shape));
+                Candidate::new(Body::Held(arm as u8), shape, reach)
+            })
+        });
+        let mut collect = Collector::new(c.activation_distance, c.safety_distance, &mut self.pairs);
         // Left × right.
         for a in &arm_bodies[0] {
             for b in &arm_bodies[1] {
@@ -782,17 +831,20 @@ struct Candidate<T: Real> {
     body: Body,
     shape: Shape<T>,
     sphere: Option<super::geometry::Sphere<T>>,
+    /// How far its points can move this cycle, m.
+    reach: T,
 }
 
 impl<T: Real> Candidate<T> {
-    fn new(body: Body, shape: Shape<T>) -> Self {
-        Self { body, sphere: bounding_sphere(&shape), shape }
+    fn new(body: Body, shape: Shape<T>, reach: T) -> Self {
+        Self { body, sphere: bounding_sphere(&shape), shape, reach }
     }
 }
 
 /// Collects the nearest pairs within the activation distance into the filter's fixed buffer.
 struct Collector<'p, T: Real> {
     activation: T,
+    safety_distance: T,
     pairs: &'p mut [Option<Pair<T>>; MAX_PAIRS],
     count: usize,
     truncated: bool,
@@ -800,11 +852,21 @@ struct Collector<'p, T: Real> {
 }
 
 impl<'p, T: Real> Collector<'p, T> {
-    fn new(activation: T, pairs: &'p mut [Option<Pair<T>>; MAX_PAIRS]) -> Self {
-        Self { activation, pairs, count: 0, truncated: false, smallest: T::of(f64::INFINITY) }
+    fn new(activation: T, safety_distance: T, pairs: &'p mut [Option<Pair<T>>; MAX_PAIRS]) -> Self {
+        Self {
+            activation,
+            safety_distance,
+            pairs,
+            count: 0,
+            truncated: false,
+            smallest: T::of(f64::INFINITY),
+        }
     }
 
     fn test(&mut self, a: &Candidate<T>, b: &Candidate<T>) {
+        // This pair's activation: the configured one, or more when the two bodies can close
+        // the gap down to d_safe within this cycle.
+        let activation = max(self.activation, self.safety_distance + a.reach + b.reach);
         // Cheap rejection: A's bounding sphere against B's exact shape for a box (a large deck
         // or table has a useless bounding sphere), else sphere against sphere.
         // Compared squared (no square root): distance − radii > activation ⇔
@@ -812,11 +874,11 @@ impl<'p, T: Real> Collector<'p, T> {
         if let Some(ba) = &a.sphere {
             let far = match (&b.shape, &b.sphere) {
                 (Shape::Cuboid(c), _) => {
-                    let reach = self.activation + ba.radius;
+                    let reach = activation + ba.radius;
                     point_box_distance_squared(&ba.center, c) > reach * reach
                 }
                 (_, Some(bb)) => {
-                    let reach = self.activation + ba.radius + bb.radius;
+                    let reach = activation + ba.radius + bb.radius;
                     (ba.center - bb.center).norm_squared() > reach * reach
                 }
                 (_, None) => false,
@@ -831,7 +893,7 @@ impl<'p, T: Real> Collector<'p, T> {
         if prox.distance < self.smallest {
             self.smallest = prox.distance;
         }
-        if !(prox.distance < self.activation) {
+        if !(prox.distance < activation) {
             return;
         }
         let pair = Pair {
