@@ -124,6 +124,52 @@ fn clarabel_solve(p: &QpProblem<f64, MAX_VARS, MAX_PAIRS>) -> bool {
     matches!(s.solution.status, clarabel::solver::SolverStatus::Solved)
 }
 
+/// A closed-loop sequence: both arms, holding bolts, driven towards one point above the table at
+/// the speed limits, 100 Hz; the inputs of every cycle, in order (the filter warm-starts from
+/// the previous cycle, as in the running controller).
+fn pressing_sequence() -> Vec<([[f64; ARM_DOF]; 2], [[f64; ARM_DOF]; 2])> {
+    let arms = [ArmModel::<f64>::new(&LEFT_ARM).expect("l"), ArmModel::<f64>::new(&RIGHT_ARM).expect("r")];
+    let down = |x: f64, y: f64, z: f64| {
+        marc_ik::pose::pose(marc_ik::pose::rot_y(std::f64::consts::PI), Vector3::new(x, y, z))
+    };
+    let ready = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
+    let fingertips = marc_ik::ToolFrame::Fingertips;
+    let ql = arms[0].solve_nearest(&down(0.85, 0.30, 1.0), fingertips, &ready).expect("start").q;
+    let qr = arms[1].solve_nearest(&down(0.85, -0.30, 1.0), fingertips, &ready).expect("start").q;
+    let gl = arms[0].solve_nearest(&down(0.85, 0.0, 0.90), fingertips, &ql).expect("goal").q;
+    let gr = arms[1].solve_nearest(&down(0.85, 0.0, 0.90), fingertips, &qr).expect("goal").q;
+    let (goal, mut q) = ([gl, gr], [ql, qr]);
+    let mut f = filter();
+    let obs = obstacles();
+    let bolt = Capsule { a: Vector3::new(0.0, 0.0, 0.13), b: Vector3::new(0.0, 0.0, 0.23), radius: 0.008 };
+    let mut prev = [[0.0; ARM_DOF]; 2];
+    let mut out = Vec::new();
+    for _ in 0..300 {
+        let qdot_ref: [[f64; ARM_DOF]; 2] = core::array::from_fn(|a| {
+            core::array::from_fn(|j| {
+                (8.0 * (goal[a][j] - q[a][j])).clamp(-arms[a].speed_limits()[j], arms[a].speed_limits()[j])
+            })
+        });
+        out.push((q, qdot_ref));
+        let r = f.filter(&FilterInput {
+            q,
+            qdot_ref,
+            qdot_prev: prev,
+            base_ref: None,
+            base_prev: [0.0; 3],
+            obstacles: &obs,
+            held: [Some(bolt), Some(bolt)],
+        });
+        for a in 0..2 {
+            for j in 0..ARM_DOF {
+                q[a][j] += r.qdot[a][j] * 0.01;
+            }
+        }
+        prev = r.qdot;
+    }
+    out
+}
+
 fn main() {
     let typical = instances(0x5AFE_0001, 1..=12, 200, false);
     let crowded = instances(0x5AFE_0002, 28..=36, 200, true);
@@ -151,8 +197,59 @@ fn main() {
         );
     }
 
+    let sequence = pressing_sequence();
+    {
+        let mut f = filter();
+        let bolt =
+            Capsule { a: Vector3::new(0.0, 0.0, 0.13), b: Vector3::new(0.0, 0.0, 0.23), radius: 0.008 };
+        let (mut rows, mut iters) = (Vec::new(), Vec::new());
+        for (q, r) in &sequence {
+            let out = f.filter(&FilterInput {
+                q: *q,
+                qdot_ref: *r,
+                qdot_prev: [[0.0; ARM_DOF]; 2],
+                base_ref: None,
+                base_prev: [0.0; 3],
+                obstacles: &obs,
+                held: [Some(bolt), Some(bolt)],
+            });
+            rows.push(out.report.pairs_in_qp as usize);
+            iters.push(out.report.iterations);
+        }
+        iters.sort_unstable();
+        println!(
+            "closed-loop sequence: {} cycles, mean {:.1} barrier rows (max {}), warm-started iterations median {} max {}",
+            sequence.len(),
+            rows.iter().sum::<usize>() as f64 / rows.len() as f64,
+            rows.iter().max().unwrap_or(&0),
+            iters[iters.len() / 2],
+            iters[iters.len() - 1]
+        );
+    }
     let mut c = Criterion::default().configure_from_args();
     let mut g = c.benchmark_group("safety_filter");
+    {
+        let mut f = filter();
+        let bolt =
+            Capsule { a: Vector3::new(0.0, 0.0, 0.13), b: Vector3::new(0.0, 0.0, 0.23), radius: 0.008 };
+        let mut k = 0;
+        g.bench_function("filter_closed_loop_warm", |b| {
+            b.iter(|| {
+                k = (k + 1) % sequence.len();
+                let (q, r) = &sequence[k];
+                let input = FilterInput {
+                    q: *q,
+                    qdot_ref: *r,
+                    qdot_prev: [[0.0; ARM_DOF]; 2],
+                    base_ref: None,
+                    base_prev: [0.0; 3],
+                    obstacles: &obs,
+                    held: [Some(bolt), Some(bolt)],
+                };
+                black_box(f.filter(black_box(&input)))
+            })
+        });
+    }
     for (name, set) in [("typical", &typical), ("crowded", &crowded)] {
         let mut f = filter();
         let mut k = 0;
@@ -213,6 +310,10 @@ fn main() {
         &[
             ("filter_typical", "whole filter, typical state (geometry + assembly + solve)"),
             ("filter_crowded", "whole filter, crowded state (~32 pairs)"),
+            (
+                "filter_closed_loop_warm",
+                "whole filter per cycle, closed loop pressing the arms together (warm start)",
+            ),
             ("assembly_typical", "geometry + QP assembly alone, typical"),
             ("assembly_crowded", "geometry + QP assembly alone, crowded"),
             ("qp_solve_typical", "QP solve alone, typical"),
