@@ -127,7 +127,10 @@ fn clarabel_solve(p: &QpProblem<f64, MAX_VARS, MAX_PAIRS>) -> bool {
 /// A closed-loop sequence: both arms, holding bolts, driven towards one point above the table at
 /// the speed limits, 100 Hz; the inputs of every cycle, in order (the filter warm-starts from
 /// the previous cycle, as in the running controller).
-fn pressing_sequence() -> Vec<([[f64; ARM_DOF]; 2], [[f64; ARM_DOF]; 2])> {
+/// One cycle's joint positions and proposal, both arms.
+type CycleInput = ([[f64; ARM_DOF]; 2], [[f64; ARM_DOF]; 2]);
+
+fn pressing_sequence() -> Vec<CycleInput> {
     let arms = [ArmModel::<f64>::new(&LEFT_ARM).expect("l"), ArmModel::<f64>::new(&RIGHT_ARM).expect("r")];
     let down = |x: f64, y: f64, z: f64| {
         marc_ik::pose::pose(marc_ik::pose::rot_y(std::f64::consts::PI), Vector3::new(x, y, z))
@@ -160,9 +163,9 @@ fn pressing_sequence() -> Vec<([[f64; ARM_DOF]; 2], [[f64; ARM_DOF]; 2])> {
             obstacles: &obs,
             held: [Some(bolt), Some(bolt)],
         });
-        for a in 0..2 {
-            for j in 0..ARM_DOF {
-                q[a][j] += r.qdot[a][j] * 0.01;
+        for (qa, va) in q.iter_mut().zip(r.qdot.iter()) {
+            for (x, v) in qa.iter_mut().zip(va.iter()) {
+                *x += v * 0.01;
             }
         }
         prev = r.qdot;
