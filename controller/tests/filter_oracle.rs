@@ -9,11 +9,11 @@ mod support;
 
 use marc_controller::safety::filter::{ARM_VARS, FilterConfig, FilterInput, Obstacle, SafetyFilter};
 use marc_controller::safety::geometry::{Capsule, Cuboid, HalfSpace, Shape};
-use marc_controller::safety::qp::{QpSolver, QpStatus};
+use marc_controller::safety::qp::QpSolver;
 use marc_controller::safety::{MAX_PAIRS, MAX_VARS, SHIPPED_COLLISION_MODEL};
 use marc_ik::{ARM_DOF, ArmModel, LEFT_ARM, RIGHT_ARM, Real};
 use nalgebra::{Matrix3, Vector3};
-use support::{Oracle, Rng, active_condition, clarabel_solve, kkt};
+use support::{Oracle, OracleTally, Rng, active_condition, clarabel_solve};
 
 fn filter<T: Real>(config: FilterConfig<T>) -> SafetyFilter<T> {
     SafetyFilter::new(
@@ -133,9 +133,8 @@ fn matches_clarabel_on_10000_robot_states() {
     let arm = ArmModel::<f64>::new(&LEFT_ARM).expect("left");
     let obstacles = [table::<f64>(), floor::<f64>()];
     let mut solver = QpSolver::<f64, MAX_VARS, MAX_PAIRS>::default();
-    let (mut solved, mut infeasible, mut with_rows, mut max_rows) = (0, 0, 0, 0);
-    let (mut worst_diff, mut worst_iter) = (0.0f64, 0u32);
-    let mut worst_kkt = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut tally = OracleTally::default();
+    let (mut with_rows, mut max_rows) = (0, 0);
     for case in 0..10_000 {
         let s = random_state(&mut rng, &arm);
         let mut f = filter(config(&mut rng));
@@ -155,69 +154,21 @@ fn matches_clarabel_on_10000_robot_states() {
         }
         max_rows = max_rows.max(p.m);
         let ours = solver.solve(&p, &[]);
-        worst_iter = worst_iter.max(ours.iterations);
-        match clarabel_solve(&p) {
-            Oracle::Solved(x) => {
-                assert_eq!(
-                    ours.status,
-                    QpStatus::Solved,
-                    "case {case}: clarabel solved, we said {:?}",
-                    ours.status
-                );
-                let diff = (0..p.n).fold(0.0f64, |a, i| a.max((x[i] - ours.x[i]).abs()));
-                worst_diff = worst_diff.max(diff);
-                if diff > 1e-6 {
-                    let obj = |v: &[f64]| {
-                        (0..p.n).map(|i| 0.5 * p.weight[i] * (v[i] - p.reference[i]).powi(2)).sum::<f64>()
-                    };
-                    let xa: [f64; MAX_VARS] = core::array::from_fn(|i| if i < p.n { x[i] } else { 0.0 });
-                    let viol = |v: &[f64; MAX_VARS]| {
-                        (0..p.constraint_count()).map(|c| -p.slack(c as u16, v)).fold(f64::MIN, f64::max)
-                    };
-                    eprintln!(
-                        "multipliers {:?} kkt {:?}",
-                        &ours.multiplier[..ours.active_count],
-                        kkt(&p, &ours)
-                    );
-                    eprintln!(
-                        "n {} m {} ours obj {} viol {} iters {} active {:?}; clarabel obj {} viol {}",
-                        p.n,
-                        p.m,
-                        obj(&ours.x),
-                        viol(&ours.x),
-                        ours.iterations,
-                        ours.active_set(),
-                        obj(&x),
-                        viol(&xa)
-                    );
-                }
-                assert!(diff <= 1e-6, "case {case}: differs from clarabel by {diff}");
-                let r = kkt(&p, &ours);
-                worst_kkt =
-                    (worst_kkt.0.max(r.0), worst_kkt.1.min(r.1), worst_kkt.2.max(r.2), worst_kkt.3.max(r.3));
-                // The filter itself returns the same motion.
-                let out = f.filter(&input);
-                for i in 0..ARM_VARS {
-                    assert_eq!(out.qdot[i / ARM_DOF][i % ARM_DOF].to_bits(), ours.x[i].to_bits());
-                }
-                solved += 1;
+        if tally.check(case, &p, &ours).is_some() {
+            // The filter itself returns the same motion.
+            let out = f.filter(&input);
+            for i in 0..ARM_VARS {
+                assert_eq!(out.qdot[i / ARM_DOF][i % ARM_DOF].to_bits(), ours.x[i].to_bits());
             }
-            Oracle::Infeasible => {
-                assert_eq!(ours.status, QpStatus::Infeasible, "case {case}: clarabel says infeasible");
-                infeasible += 1;
-            }
-            Oracle::Other(e) => panic!("case {case}: clarabel {e}"),
         }
     }
-    println!(
-        "{solved} solved, {infeasible} infeasible, {with_rows} with barrier rows (max {max_rows}); \
-         worst |x - x_clarabel| {worst_diff:.2e}; worst iterations {worst_iter}; KKT: primal {:.1e}, \
-         min multiplier {:.1e}, stationarity {:.1e}, complementarity {:.1e}",
-        worst_kkt.0, worst_kkt.1, worst_kkt.2, worst_kkt.3
+    println!("{}; {with_rows} with barrier rows (max {max_rows})", tally.summary());
+    assert!(
+        tally.infeasible > 20 && with_rows > 3000,
+        "the corpus must exercise infeasible and contact cases"
     );
-    assert!(infeasible > 20 && with_rows > 3000, "the corpus must exercise infeasible and contact cases");
-    assert!(worst_kkt.0 <= 1e-9 && worst_kkt.1 >= -1e-12 && worst_kkt.2 <= 1e-9 && worst_kkt.3 <= 1e-9);
-    assert!(worst_iter < FilterConfig::<f64>::default_100hz().max_iterations);
+    assert!(tally.kkt_ok());
+    assert!(tally.worst_iterations < FilterConfig::<f64>::default_100hz().max_iterations);
 }
 
 #[test]

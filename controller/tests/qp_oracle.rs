@@ -5,8 +5,8 @@
 
 mod support;
 
-use marc_controller::safety::qp::{QpProblem, QpSolver, QpStatus};
-use support::{Oracle, Rng, clarabel_solve, kkt};
+use marc_controller::safety::qp::{QpProblem, QpSolver};
+use support::{OracleTally, Rng};
 
 const N: usize = 17;
 const M: usize = 64;
@@ -74,41 +74,14 @@ fn random_problem(rng: &mut Rng) -> QpProblem<f64, N, M> {
 fn matches_clarabel_on_10000_random_problems() {
     let mut rng = Rng::new(0x0A5E_0001);
     let mut solver = QpSolver::<f64, N, M>::default();
-    let (mut solved, mut infeasible, mut worst_diff, mut worst_iter) = (0, 0, 0.0f64, 0u32);
-    let mut worst_kkt = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut tally = OracleTally::default();
     for case in 0..10_000 {
         let p = random_problem(&mut rng);
         let ours = solver.solve(&p, &[]);
-        worst_iter = worst_iter.max(ours.iterations);
-        match clarabel_solve(&p) {
-            Oracle::Solved(x) => {
-                assert_eq!(
-                    ours.status,
-                    QpStatus::Solved,
-                    "case {case}: clarabel solved, we said {:?}",
-                    ours.status
-                );
-                let diff = (0..p.n).fold(0.0f64, |a, i| a.max((x[i] - ours.x[i]).abs()));
-                worst_diff = worst_diff.max(diff);
-                assert!(diff <= 1e-6, "case {case}: differs from clarabel by {diff}");
-                let r = kkt(&p, &ours);
-                worst_kkt =
-                    (worst_kkt.0.max(r.0), worst_kkt.1.min(r.1), worst_kkt.2.max(r.2), worst_kkt.3.max(r.3));
-                solved += 1;
-            }
-            Oracle::Infeasible => {
-                assert_eq!(ours.status, QpStatus::Infeasible, "case {case}: clarabel says infeasible");
-                infeasible += 1;
-            }
-            Oracle::Other(s) => panic!("case {case}: clarabel {s}"),
-        }
+        tally.check(case, &p, &ours);
     }
-    println!(
-        "{solved} solved, {infeasible} infeasible; worst |x - x_clarabel| {worst_diff:.2e}; worst iterations {worst_iter}; \
-         KKT: primal {:.1e}, min multiplier {:.1e}, stationarity {:.1e}, complementarity {:.1e}",
-        worst_kkt.0, worst_kkt.1, worst_kkt.2, worst_kkt.3
-    );
-    assert!(infeasible > 50, "the corpus must contain infeasible problems");
-    assert!(worst_kkt.0 <= 1e-9 && worst_kkt.1 >= -1e-12 && worst_kkt.2 <= 1e-9 && worst_kkt.3 <= 1e-9);
-    assert!(worst_iter < solver.settings().max_iterations);
+    println!("{}", tally.summary());
+    assert!(tally.infeasible > 50, "the corpus must contain infeasible problems");
+    assert!(tally.kkt_ok());
+    assert!(tally.worst_iterations < solver.settings().max_iterations);
 }

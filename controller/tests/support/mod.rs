@@ -3,7 +3,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
-use marc_controller::safety::qp::QpProblem;
+use marc_controller::safety::qp::{QpProblem, QpSolution, QpStatus};
 
 /// SplitMix64: small, seeded, the same sequence everywhere.
 pub struct Rng(u64);
@@ -289,4 +289,96 @@ pub fn active_condition<const N: usize, const M: usize>(p: &QpProblem<f64, N, M>
     let max = ev.iter().cloned().fold(f64::MIN, f64::max);
     let min = ev.iter().cloned().fold(f64::MAX, f64::min);
     if min <= 0.0 { f64::INFINITY } else { (max / min).sqrt() }
+}
+
+/// Running comparison of our QP solutions with the oracle: same verdict (solved / infeasible),
+/// solutions within 1e-6 (∞-norm), and the worst KKT residuals and iteration count seen.
+#[derive(Default)]
+pub struct OracleTally {
+    pub solved: usize,
+    pub infeasible: usize,
+    pub worst_diff: f64,
+    pub worst_iterations: u32,
+    /// (primal violation, most negative multiplier, stationarity, complementarity).
+    pub worst_kkt: (f64, f64, f64, f64),
+}
+
+impl OracleTally {
+    /// Solves `p` with the oracle and checks `ours` against it (panics with the details of the
+    /// case otherwise). Returns the oracle's solution when there is one.
+    pub fn check<const N: usize, const M: usize>(
+        &mut self,
+        case: usize,
+        p: &QpProblem<f64, N, M>,
+        ours: &QpSolution<f64, N>,
+    ) -> Option<Vec<f64>> {
+        self.worst_iterations = self.worst_iterations.max(ours.iterations);
+        match clarabel_solve(p) {
+            Oracle::Solved(x) => {
+                assert_eq!(
+                    ours.status,
+                    QpStatus::Solved,
+                    "case {case}: clarabel solved, we said {:?}",
+                    ours.status
+                );
+                let diff = (0..p.n).fold(0.0f64, |a, i| a.max((x[i] - ours.x[i]).abs()));
+                self.worst_diff = self.worst_diff.max(diff);
+                if diff > 1e-6 {
+                    let obj = |v: &[f64]| {
+                        (0..p.n).map(|i| 0.5 * p.weight[i] * (v[i] - p.reference[i]).powi(2)).sum::<f64>()
+                    };
+                    let xa: [f64; N] = core::array::from_fn(|i| if i < p.n { x[i] } else { 0.0 });
+                    let viol = |v: &[f64; N]| {
+                        (0..p.constraint_count()).map(|c| -p.slack(c as u16, v)).fold(f64::MIN, f64::max)
+                    };
+                    panic!(
+                        "case {case}: differs from clarabel by {diff}: n {} m {}, ours obj {} viol {} iterations {} \
+                         active {:?} KKT {:?}; clarabel obj {} viol {}",
+                        p.n,
+                        p.m,
+                        obj(&ours.x),
+                        viol(&ours.x),
+                        ours.iterations,
+                        ours.active_set(),
+                        kkt(p, ours),
+                        obj(&x),
+                        viol(&xa)
+                    );
+                }
+                let r = kkt(p, ours);
+                let w = self.worst_kkt;
+                self.worst_kkt = (w.0.max(r.0), w.1.min(r.1), w.2.max(r.2), w.3.max(r.3));
+                self.solved += 1;
+                Some(x)
+            }
+            Oracle::Infeasible => {
+                assert_eq!(ours.status, QpStatus::Infeasible, "case {case}: clarabel says infeasible");
+                self.infeasible += 1;
+                None
+            }
+            Oracle::Other(e) => panic!("case {case}: clarabel {e}"),
+        }
+    }
+
+    /// One line for the test log.
+    pub fn summary(&self) -> String {
+        format!(
+            "{} solved, {} infeasible; worst |x - x_clarabel| {:.2e}; worst iterations {}; KKT: primal {:.1e}, \
+             min multiplier {:.1e}, stationarity {:.1e}, complementarity {:.1e}",
+            self.solved,
+            self.infeasible,
+            self.worst_diff,
+            self.worst_iterations,
+            self.worst_kkt.0,
+            self.worst_kkt.1,
+            self.worst_kkt.2,
+            self.worst_kkt.3
+        )
+    }
+
+    /// The KKT residuals are below the stated tolerances.
+    pub fn kkt_ok(&self) -> bool {
+        let w = self.worst_kkt;
+        w.0 <= 1e-9 && w.1 >= -1e-12 && w.2 <= 1e-9 && w.3 <= 1e-9
+    }
 }
