@@ -68,21 +68,11 @@ fn instances(seed: u64, rows: std::ops::RangeInclusive<usize>, count: usize, cro
                 qa[3] = -rng.uniform(0.3, 1.2);
             }
         }
-        let qdot_ref = [0, 1].map(|a| {
-            core::array::from_fn(|j| rng.uniform(-1.0, 1.0) * arm.speed_limits()[j] * (a as f64 * 0.0 + 1.0))
-        });
-        let bolt =
-            Capsule { a: Vector3::new(0.0, 0.0, 0.13), b: Vector3::new(0.0, 0.0, 0.23), radius: 0.008 };
+        let qdot_ref =
+            [(); 2].map(|_| core::array::from_fn(|j| rng.uniform(-1.0, 1.0) * arm.speed_limits()[j]));
+        let bolt = bolt();
         let held = if crowded { [Some(bolt), Some(bolt)] } else { [None, None] };
-        let input = FilterInput {
-            q,
-            qdot_ref,
-            qdot_prev: [[0.0; ARM_DOF]; 2],
-            base_ref: None,
-            base_prev: [0.0; 3],
-            obstacles: &obs,
-            held,
-        };
+        let input = arm_input(q, qdot_ref, held, &obs);
         if f.build_problem(&input).is_err() {
             continue;
         }
@@ -92,6 +82,29 @@ fn instances(seed: u64, rows: std::ops::RangeInclusive<usize>, count: usize, cro
         }
     }
     out
+}
+
+/// A cycle's input with the arms only: no base, no previous command (no acceleration limits).
+fn arm_input<'a>(
+    q: [[f64; ARM_DOF]; 2],
+    qdot_ref: [[f64; ARM_DOF]; 2],
+    held: [Option<Capsule<f64>>; 2],
+    obstacles: &'a [Obstacle<f64>],
+) -> FilterInput<'a, f64> {
+    FilterInput {
+        q,
+        qdot_ref,
+        qdot_prev: [[0.0; ARM_DOF]; 2],
+        base_ref: None,
+        base_prev: [0.0; 3],
+        obstacles,
+        held,
+    }
+}
+
+/// A bolt held in the gripper (link-7 frame): 10 cm long, 8 mm radius, between the fingers.
+fn bolt() -> Capsule<f64> {
+    Capsule { a: Vector3::new(0.0, 0.0, 0.13), b: Vector3::new(0.0, 0.0, 0.23), radius: 0.008 }
 }
 
 fn clarabel_solve(p: &QpProblem<f64, MAX_VARS, MAX_PAIRS>) -> bool {
@@ -144,7 +157,7 @@ fn pressing_sequence() -> Vec<CycleInput> {
     let (goal, mut q) = ([gl, gr], [ql, qr]);
     let mut f = filter();
     let obs = obstacles();
-    let bolt = Capsule { a: Vector3::new(0.0, 0.0, 0.13), b: Vector3::new(0.0, 0.0, 0.23), radius: 0.008 };
+    let bolt = bolt();
     let mut prev = [[0.0; ARM_DOF]; 2];
     let mut out = Vec::new();
     for _ in 0..300 {
@@ -203,19 +216,10 @@ fn main() {
     let sequence = pressing_sequence();
     {
         let mut f = filter();
-        let bolt =
-            Capsule { a: Vector3::new(0.0, 0.0, 0.13), b: Vector3::new(0.0, 0.0, 0.23), radius: 0.008 };
+        let bolt = bolt();
         let (mut rows, mut iters) = (Vec::new(), Vec::new());
         for (q, r) in &sequence {
-            let out = f.filter(&FilterInput {
-                q: *q,
-                qdot_ref: *r,
-                qdot_prev: [[0.0; ARM_DOF]; 2],
-                base_ref: None,
-                base_prev: [0.0; 3],
-                obstacles: &obs,
-                held: [Some(bolt), Some(bolt)],
-            });
+            let out = f.filter(&arm_input(*q, *r, [Some(bolt), Some(bolt)], &obs));
             rows.push(out.report.pairs_in_qp as usize);
             iters.push(out.report.iterations);
         }
@@ -233,22 +237,13 @@ fn main() {
     let mut g = c.benchmark_group("safety_filter");
     {
         let mut f = filter();
-        let bolt =
-            Capsule { a: Vector3::new(0.0, 0.0, 0.13), b: Vector3::new(0.0, 0.0, 0.23), radius: 0.008 };
+        let bolt = bolt();
         let mut k = 0;
         g.bench_function("filter_closed_loop_warm", |b| {
             b.iter(|| {
                 k = (k + 1) % sequence.len();
                 let (q, r) = &sequence[k];
-                let input = FilterInput {
-                    q: *q,
-                    qdot_ref: *r,
-                    qdot_prev: [[0.0; ARM_DOF]; 2],
-                    base_ref: None,
-                    base_prev: [0.0; 3],
-                    obstacles: &obs,
-                    held: [Some(bolt), Some(bolt)],
-                };
+                let input = arm_input(*q, *r, [Some(bolt), Some(bolt)], &obs);
                 black_box(f.filter(black_box(&input)))
             })
         });
@@ -261,15 +256,7 @@ fn main() {
                 k = (k + 1) % set.len();
                 let i = &set[k];
                 f.reset();
-                let input = FilterInput {
-                    q: i.q,
-                    qdot_ref: i.qdot_ref,
-                    qdot_prev: [[0.0; ARM_DOF]; 2],
-                    base_ref: None,
-                    base_prev: [0.0; 3],
-                    obstacles: &obs,
-                    held: i.held,
-                };
+                let input = arm_input(i.q, i.qdot_ref, i.held, &obs);
                 black_box(f.filter(black_box(&input)))
             })
         });
@@ -279,15 +266,7 @@ fn main() {
             b.iter(|| {
                 k = (k + 1) % set.len();
                 let i = &set[k];
-                let input = FilterInput {
-                    q: i.q,
-                    qdot_ref: i.qdot_ref,
-                    qdot_prev: [[0.0; ARM_DOF]; 2],
-                    base_ref: None,
-                    base_prev: [0.0; 3],
-                    obstacles: &obs,
-                    held: i.held,
-                };
+                let input = arm_input(i.q, i.qdot_ref, i.held, &obs);
                 black_box(f.build_problem(black_box(&input)).is_ok())
             })
         });

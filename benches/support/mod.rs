@@ -1,33 +1,10 @@
 //! Helpers shared by the benches: a seeded RNG and the README table of criterion medians.
 #![allow(dead_code)]
 
-use marc_ik::{ARM_DOF, ArmModel};
-
-/// SplitMix64: small, seeded, the same sequence everywhere.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    pub fn config(&mut self, arm: &ArmModel<f64>) -> [f64; ARM_DOF] {
-        let mut q = [0.0; ARM_DOF];
-        for (x, (lo, hi)) in q.iter_mut().zip(arm.lower_limits().iter().zip(arm.upper_limits())) {
-            *x = self.uniform(*lo, *hi);
-        }
-        q
-    }
-}
+#[path = "../../tests/support/seeded_rng.rs"]
+mod seeded_rng;
+#[allow(unused_imports)] // not every test crate that includes this module draws numbers
+pub use seeded_rng::Rng;
 
 /// Median (ns) of a criterion benchmark from its `estimates.json`, if it ran.
 fn median_ns(group: &str, id: &str) -> Option<f64> {
