@@ -30,7 +30,7 @@ use marc_ik::{ARM_DOF, ArmModel, Link, LinkFrames, Real};
 use super::collision_model::{
     ARM_BODIES, CollisionModelSpec, GRIPPER_BODY, STATIC_BODIES, StaticBodySpec, StaticOwner,
 };
-use super::geometry::{Capsule, Cuboid, Shape, bounding_sphere, proximity};
+use super::geometry::{Capsule, Cuboid, Shape, Sphere, bounding_sphere, proximity};
 use super::qp::{ConstraintId, QpProblem, QpSettings, QpSolver, QpStatus};
 
 /// Number of arms.
@@ -281,6 +281,14 @@ pub struct SafetyFilter<T: Real> {
     arms: [ArmModel<T>; ARMS],
     capsules: [[(T, T, T); ARM_BODIES]; ARMS],
     statics: [(Shape<T>, StaticOwner); STATIC_BODIES],
+    /// The static bodies' bounding spheres and planar extents (constant in the base frame).
+    static_spheres: [Option<Sphere<T>>; STATIC_BODIES],
+    static_extents: [T; STATIC_BODIES],
+    /// Per arm, body and joint `j` (joint `j + 1`): an upper bound on the distance from the
+    /// joint's origin to any point of the body, m, for any `q` (see [`lever_bounds`]).
+    lever_bounds: [[[T; ARM_DOF]; ARM_BODIES]; ARMS],
+    /// Per arm and joint: the same bound to link 7's origin (a held object adds its extent).
+    chain_to_link7: [[T; ARM_DOF]; ARMS],
     solver: QpSolver<T, MAX_VARS, MAX_PAIRS>,
     problem: QpProblem<T, MAX_VARS, MAX_PAIRS>,
     pairs: [Option<Pair<T>>; MAX_PAIRS],
@@ -319,11 +327,18 @@ impl<T: Real> SafetyFilter<T> {
     ) -> Result<Self, ConfigError> {
         config.validate()?;
         let caps = collision.arm_bodies.map(|c| (T::of(c.z0), T::of(c.z1), T::of(c.radius)));
+        let statics = collision.static_bodies.map(|(s, o)| (static_shape(&s), o));
+        let (left_levers, left_chain) = lever_bounds(&left, &caps);
+        let (right_levers, right_chain) = lever_bounds(&right, &caps);
         Ok(Self {
             config,
             arms: [left, right],
             capsules: [caps, caps],
-            statics: collision.static_bodies.map(|(s, o)| (static_shape(&s), o)),
+            static_spheres: statics.map(|(s, _)| bounding_sphere(&s)),
+            static_extents: statics.map(|(s, _)| planar_extent(&s)),
+            statics,
+            lever_bounds: [left_levers, right_levers],
+            chain_to_link7: [left_chain, right_chain],
             solver: QpSolver::new(QpSettings {
                 max_iterations: config.max_iterations,
                 ..QpSettings::default()
@@ -546,73 +561,74 @@ impl<T: Real> SafetyFilter<T> {
         }
         // Geometry.
         let frames = [self.arms[0].frames(&input.q[0]), self.arms[1].frames(&input.q[1])];
-        let shapes = self.arm_shapes(&frames);
-        let held = [0, 1].map(|arm| {
+        let arm_shapes = self.arm_shapes(&frames);
+        let held_shapes = [0, 1].map(|arm| {
             input.held[arm].map(|h| {
                 let f = frames[arm].link(Link::L7);
-                Capsule { a: apply(f, &h.a), b: apply(f, &h.b), radius: h.radius }
+                Shape::Capsule(Capsule { a: apply(f, &h.a), b: apply(f, &h.b), radius: h.radius })
             })
         });
         // How far each body's points can move this cycle within the bounds just set (m): a pair
         // farther apart than d_safe plus both reaches cannot get within d_safe before the next
         // cycle, so it may stay out of the QP; a nearer one must be in, whatever the configured
-        // activation distance (which is then only a minimum).
-        let reach_of = |arm: usize, link: Link, cap: &Capsule<T>| -> T {
-            let f = &frames[arm];
-            let mut speed = T::zero();
-            for j in 0..link.index() {
+        // activation distance (which is then only a minimum). A joint moves a point at most its
+        // speed bound times the point's distance from the joint origin, and that distance is
+        // bounded by constants of the arm (`lever_bounds`), so this costs no square roots.
+        let speed_bound: [[T; ARM_DOF]; ARMS] = core::array::from_fn(|arm| {
+            core::array::from_fn(|j| {
                 let i = arm * ARM_DOF + j;
-                let v = max(real::abs(self.problem.lower[i]), real::abs(self.problem.upper[i]));
-                if let Some(o) = f.joint_position(j + 1) {
-                    let lever =
-                        max(real::sqrt((cap.a - o).norm_squared()), real::sqrt((cap.b - o).norm_squared()))
-                            + real::abs(cap.radius);
-                    speed += v * lever;
-                }
+                max(real::abs(self.problem.lower[i]), real::abs(self.problem.upper[i]))
+            })
+        });
+        let sweep = |arm: usize, levers: &[T; ARM_DOF], joints: usize, extra: T| -> T {
+            let mut speed = T::zero();
+            for ((&v, &lever), _) in speed_bound[arm].iter().zip(levers.iter()).zip(0..joints) {
+                speed += v * (lever + extra);
             }
             speed * dt
         };
         // The base twist moves every robot body relative to the obstacles.
-        let base_reach = |cap_extent: T| -> T {
-            if !with_base {
-                return T::zero();
-            }
-            let b = |k: usize| {
-                max(real::abs(self.problem.lower[ARM_VARS + k]), real::abs(self.problem.upper[ARM_VARS + k]))
-            };
-            (b(0) + b(1) + b(2) * cap_extent) * dt
+        let base_speed = |k: usize| {
+            max(real::abs(self.problem.lower[ARM_VARS + k]), real::abs(self.problem.upper[ARM_VARS + k]))
         };
-        let extent = |s: &Shape<T>| match bounding_sphere(s) {
-            Some(sp) => real::sqrt(sp.center.x * sp.center.x + sp.center.y * sp.center.y) + sp.radius,
-            None => T::zero(),
-        };
+        let base_reach = |extent: T| -> T { (base_speed(0) + base_speed(1) + base_speed(2) * extent) * dt };
         // Every body once, with its bounding sphere (computed once per cycle, not per pair).
-        let arm_bodies: [[Candidate<T>; ARM_BODIES]; ARMS] = core::array::from_fn(|arm| {
+        let arm_bodies: [[Candidate<'_, T>; ARM_BODIES]; ARMS] = core::array::from_fn(|arm| {
             core::array::from_fn(|b| {
-                let shape = Shape::Capsule(shapes[arm][b]);
-                let reach = reach_of(arm, body_link(b), &shapes[arm][b]) + base_reach(extent(&shape));
-                Candidate::new(Body::Arm { arm: arm as u8, body: b as u8 }, shape, reach)
+                let shape = &arm_shapes[arm][b];
+                let mut c = Candidate::new(Body::Arm { arm: arm as u8, body: b as u8 }, shape);
+                let levers = self.lever_bounds.get(arm).and_then(|l| l.get(b));
+                c.reach = levers.map_or(T::zero(), |l| sweep(arm, l, body_link(b).index(), T::zero()));
+                if with_base {
+                    c.reach += base_reach(c.planar_extent());
+                }
+                c
             })
         });
-        let statics: [Candidate<T>; STATIC_BODIES] = core::array::from_fn(|s| {
-            let shape = self.statics[s].0;
-            Candidate::new(Body::Static(s as u8), shape, base_reach(extent(&shape)))
+        let statics: [Candidate<'_, T>; STATIC_BODIES] = core::array::from_fn(|s| Candidate {
+            body: Body::Static(s as u8),
+            shape: &self.statics[s].0,
+            sphere: self.static_spheres[s],
+            reach: if with_base { base_reach(self.static_extents[s]) } else { T::zero() },
         });
         let owners: [StaticOwner; STATIC_BODIES] = core::array::from_fn(|s| self.statics[s].1);
         let obstacle_list = input.obstacles.get(..input.obstacles.len().min(MAX_OBSTACLES)).unwrap_or(&[]);
-        let mut obstacles = [None; MAX_OBSTACLES];
+        let mut obstacles: [Option<(Candidate<'_, T>, bool)>; MAX_OBSTACLES] = [None; MAX_OBSTACLES];
         for (o, (slot, obstacle)) in obstacles.iter_mut().zip(obstacle_list.iter()).enumerate() {
-            *slot = Some((
-                Candidate::new(Body::Obstacle(o as u8), obstacle.shape, T::zero()),
-                obstacle.collides_with_held,
-            ));
+            *slot =
+                Some((Candidate::new(Body::Obstacle(o as u8), &obstacle.shape), obstacle.collides_with_held));
         }
-        let held_bodies = [0, 1].map(|arm| {
-            held[arm].map(|h| {
-                let shape = Shape::Capsule(h);
-                let reach = reach_of(arm, Link::L7, &h) + base_reach(extent(&shape));
-                Candidate::new(Body::Held(arm as u8), shape, reach)
-            })
+        let held_bodies: [Option<Candidate<'_, T>>; ARMS] = core::array::from_fn(|arm| {
+            let (Some(shape), Some(local)) = (&held_shapes[arm], &input.held[arm]) else { return None };
+            let mut c = Candidate::new(Body::Held(arm as u8), shape);
+            // In link 7's frame: the object's farthest point from the frame origin.
+            let extent = max(real::sqrt(local.a.norm_squared()), real::sqrt(local.b.norm_squared()))
+                + real::abs(local.radius);
+            c.reach = sweep(arm, &self.chain_to_link7[arm], ARM_DOF, extent);
+            if with_base {
+                c.reach += base_reach(c.planar_extent());
+            }
+            Some(c)
         });
         let mut collect = Collector::new(c.activation_distance, c.safety_distance, &mut self.pairs);
         // Left × right.
@@ -655,15 +671,24 @@ impl<T: Real> SafetyFilter<T> {
         }
         let (count, truncated, smallest) = (collect.count, collect.truncated, collect.smallest);
         self.pair_count = count;
-        // Barrier rows.
+        // Barrier rows. Per joint its axis `a` and origin `o`, looked up once.
+        let screws: [[(Vector3<T>, Vector3<T>); ARM_DOF]; ARMS] = core::array::from_fn(|arm| {
+            core::array::from_fn(|j| {
+                let f = &frames[arm];
+                match (f.joint_axis(j + 1), f.joint_position(j + 1)) {
+                    (Some(a), Some(o)) => (a, o),
+                    _ => (Vector3::zeros(), Vector3::zeros()),
+                }
+            })
+        });
         for k in 0..self.pair_count {
             let Some(p) = self.pairs[k] else { continue };
             let mut row = [T::zero(); MAX_VARS];
             // The base twist moves every robot body and no obstacle: it only enters the rows of
             // robot-obstacle pairs (between two robot bodies it cancels).
             let base = with_base && matches!(p.b, Body::Obstacle(_));
-            self.add_motion(&mut row, p.a, &p.point_a, &p.normal, dt, &frames, base);
-            self.add_motion(&mut row, p.b, &p.point_b, &p.normal, -dt, &frames, base);
+            add_motion(&mut row, p.a, &p.point_a, &p.normal, dt, &screws, base);
+            add_motion(&mut row, p.b, &p.point_b, &p.normal, -dt, &screws, base);
             let excess = p.distance - c.safety_distance;
             let rhs = if excess > T::zero() { -c.gamma * excess } else { T::zero() };
             if !row.iter().all(|&x| real::is_finite(x)) {
@@ -697,58 +722,94 @@ impl<T: Real> SafetyFilter<T> {
 
     /// World capsules of every arm body.
     #[allow(clippy::needless_range_loop)]
-    fn arm_shapes(&self, frames: &[LinkFrames<T>; ARMS]) -> [[Capsule<T>; ARM_BODIES]; ARMS] {
+    fn arm_shapes(&self, frames: &[LinkFrames<T>; ARMS]) -> [[Shape<T>; ARM_BODIES]; ARMS] {
         let mut out =
-            [[Capsule { a: Vector3::zeros(), b: Vector3::zeros(), radius: T::zero() }; ARM_BODIES]; ARMS];
+            [[Shape::Capsule(Capsule { a: Vector3::zeros(), b: Vector3::zeros(), radius: T::zero() });
+                ARM_BODIES]; ARMS];
         for arm in 0..ARMS {
             for b in 0..ARM_BODIES {
                 let (z0, z1, r) = self.capsules[arm][b];
                 let f = frames[arm].link(body_link(b));
-                out[arm][b] = Capsule {
+                out[arm][b] = Shape::Capsule(Capsule {
                     a: apply(f, &Vector3::new(T::zero(), T::zero(), z0)),
                     b: apply(f, &Vector3::new(T::zero(), T::zero(), z1)),
                     radius: r,
-                };
+                });
             }
         }
         out
     }
+}
 
-    /// Adds `scale · nᵀ v(p)` for the body's point `p` to the row: its arm joints' columns, and
-    /// (when `base`) the base twist's, for a robot body paired with a world-fixed obstacle.
-    #[allow(clippy::too_many_arguments)]
-    fn add_motion(
-        &self,
-        row: &mut [T; MAX_VARS],
-        body: Body,
-        p: &Vector3<T>,
-        n: &Vector3<T>,
-        scale: T,
-        frames: &[LinkFrames<T>; ARMS],
-        base: bool,
-    ) {
-        let (arm, link) = match body {
-            Body::Arm { arm, body } => (Some(arm as usize), body_link(body as usize)),
-            Body::Held(arm) => (Some(arm as usize), Link::L7),
-            Body::Static(_) | Body::Obstacle(_) => (None, Link::Base),
-        };
-        if let Some(arm) = arm {
-            // nᵀ (a_j × (p − o_j)) = a_j · ((p − o_j) × n): the Jacobian column of joint j at p,
-            // projected on the normal, without building the 3x7 matrix.
-            let f = &frames[arm];
-            for col in 0..link.index() {
-                if let (Some(a), Some(o)) = (f.joint_axis(col + 1), f.joint_position(col + 1)) {
-                    row[arm * ARM_DOF + col] += scale * a.dot(&(p - o).cross(n));
-                }
-            }
-        }
-        if base && !matches!(body, Body::Obstacle(_)) {
-            // v(p) = (vx − ω p_y, vy + ω p_x, 0) in the base frame.
-            row[ARM_VARS] += scale * n.x;
-            row[ARM_VARS + 1] += scale * n.y;
-            row[ARM_VARS + 2] += scale * (n.y * p.x - n.x * p.y);
+/// Adds `scale · nᵀ v(p)` for the body's point `p` to the row: its arm joints' columns, and
+/// (when `base`) the base twist's, for a robot body paired with a world-fixed obstacle.
+/// `screws[arm][j]` is joint `j + 1`'s axis and origin.
+fn add_motion<T: Real>(
+    row: &mut [T; MAX_VARS],
+    body: Body,
+    p: &Vector3<T>,
+    n: &Vector3<T>,
+    scale: T,
+    screws: &[[(Vector3<T>, Vector3<T>); ARM_DOF]; ARMS],
+    base: bool,
+) {
+    let (arm, link) = match body {
+        Body::Arm { arm, body } => (Some(arm as usize), body_link(body as usize)),
+        Body::Held(arm) => (Some(arm as usize), Link::L7),
+        Body::Static(_) | Body::Obstacle(_) => (None, Link::Base),
+    };
+    if let Some(arm) = arm
+        && let Some(screws) = screws.get(arm)
+        && let Some(cols) = row.get_mut(arm * ARM_DOF..(arm + 1) * ARM_DOF)
+    {
+        // nᵀ (a × (p − o)) = a · ((p − o) × n): the Jacobian column of the joint at p,
+        // projected on the normal, without building the 3x7 matrix. (Expanding it to
+        // a · (p × n) − n · (a × o) saves a cross product but cancels in f32.)
+        for (x, (a, o)) in cols.iter_mut().zip(screws.iter()).take(link.index()) {
+            *x += scale * a.dot(&(p - o).cross(n));
         }
     }
+    if base && !matches!(body, Body::Obstacle(_)) {
+        // v(p) = (vx − ω p_y, vy + ω p_x, 0) in the base frame.
+        if let Some(cols) = row.get_mut(ARM_VARS..ARM_VARS + BASE_VARS) {
+            cols[0] += scale * n.x;
+            cols[1] += scale * n.y;
+            cols[2] += scale * (n.y * p.x - n.x * p.y);
+        }
+    }
+}
+
+/// Per body and joint, an upper bound on the distance from the joint's origin to any point of
+/// the body (m), valid at every `q`: joint `k + 1`'s origin lies on its axis, which is fixed in
+/// link `k` as joint `k`'s origin is, so `|o_{k+1} − o_k|` never changes; the sum of these
+/// along the chain plus the body's extent from its own link origin bounds the distance
+/// (triangle inequality). Also, per joint, the chain sum to link 7's origin.
+fn lever_bounds<T: Real>(
+    arm: &ArmModel<T>,
+    capsules: &[(T, T, T); ARM_BODIES],
+) -> ([[T; ARM_DOF]; ARM_BODIES], [T; ARM_DOF]) {
+    let f = arm.frames(&[T::zero(); ARM_DOF]);
+    let origin = |j: usize| f.joint_position(j).unwrap_or_else(Vector3::zeros);
+    // chain(j, l): Σ_{k=j}^{l−1} |o_{k+1} − o_k|, joints 1-based.
+    let chain = |j: usize, l: usize| -> T {
+        let mut s = T::zero();
+        for k in j..l {
+            s += real::sqrt((origin(k + 1) - origin(k)).norm_squared());
+        }
+        s
+    };
+    let levers = core::array::from_fn(|b| {
+        let link = body_link(b);
+        let l = link.index();
+        let frame = f.link(link);
+        let (z0, z1, r) = capsules[b];
+        let o = origin(l);
+        let far =
+            |z: T| real::sqrt((apply(frame, &Vector3::new(T::zero(), T::zero(), z)) - o).norm_squared());
+        let extent = max(far(z0), far(z1)) + real::abs(r);
+        core::array::from_fn(|j| if j < l { chain(j + 1, l) + extent } else { T::zero() })
+    });
+    (levers, core::array::from_fn(|j| chain(j + 1, ARM_DOF)))
 }
 
 /// Facts about an assembled problem.
@@ -827,18 +888,35 @@ fn input_is_finite<T: Real>(input: &FilterInput<'_, T>) -> bool {
 
 /// A body of this cycle with its shape and bounding sphere.
 #[derive(Clone, Copy, Debug)]
-struct Candidate<T: Real> {
+struct Candidate<'s, T: Real> {
     body: Body,
-    shape: Shape<T>,
-    sphere: Option<super::geometry::Sphere<T>>,
+    shape: &'s Shape<T>,
+    sphere: Option<Sphere<T>>,
     /// How far its points can move this cycle, m.
     reach: T,
 }
 
-impl<T: Real> Candidate<T> {
-    fn new(body: Body, shape: Shape<T>, reach: T) -> Self {
-        Self { body, sphere: bounding_sphere(&shape), shape, reach }
+impl<'s, T: Real> Candidate<'s, T> {
+    fn new(body: Body, shape: &'s Shape<T>) -> Self {
+        Self { body, sphere: bounding_sphere(shape), shape, reach: T::zero() }
     }
+
+    /// Bound on the body's distance from the base's vertical axis, m (how far a base rotation
+    /// swings it).
+    fn planar_extent(&self) -> T {
+        sphere_planar_extent(&self.sphere)
+    }
+}
+
+fn sphere_planar_extent<T: Real>(sphere: &Option<Sphere<T>>) -> T {
+    match sphere {
+        Some(sp) => real::sqrt(sp.center.x * sp.center.x + sp.center.y * sp.center.y) + sp.radius,
+        None => T::zero(),
+    }
+}
+
+fn planar_extent<T: Real>(shape: &Shape<T>) -> T {
+    sphere_planar_extent(&bounding_sphere(shape))
 }
 
 /// Collects the nearest pairs within the activation distance into the filter's fixed buffer.
@@ -863,7 +941,7 @@ impl<'p, T: Real> Collector<'p, T> {
         }
     }
 
-    fn test(&mut self, a: &Candidate<T>, b: &Candidate<T>) {
+    fn test(&mut self, a: &Candidate<'_, T>, b: &Candidate<'_, T>) {
         // This pair's activation: the configured one, or more when the two bodies can close
         // the gap down to d_safe within this cycle.
         let activation = max(self.activation, self.safety_distance + a.reach + b.reach);
@@ -872,7 +950,7 @@ impl<'p, T: Real> Collector<'p, T> {
         // Compared squared (no square root): distance − radii > activation ⇔
         // distance² > (activation + radii)², all terms non-negative.
         if let Some(ba) = &a.sphere {
-            let far = match (&b.shape, &b.sphere) {
+            let far = match (b.shape, &b.sphere) {
                 (Shape::Cuboid(c), _) => {
                     let reach = activation + ba.radius;
                     point_box_distance_squared(&ba.center, c) > reach * reach
@@ -887,7 +965,7 @@ impl<'p, T: Real> Collector<'p, T> {
                 return;
             }
         }
-        let (sa, sb) = (&a.shape, &b.shape);
+        let (sa, sb) = (a.shape, b.shape);
         let (a, b) = (a.body, b.body);
         let Some(prox) = proximity(sa, sb) else { return };
         if prox.distance < self.smallest {
@@ -924,6 +1002,54 @@ impl<'p, T: Real> Collector<'p, T> {
             && let Some(slot) = self.pairs.get_mut(k)
         {
             *slot = Some(pair);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::safety::SHIPPED_COLLISION_MODEL;
+    use marc_ik::{LEFT_ARM, RIGHT_ARM};
+
+    /// The constant lever bounds hold at any configuration: no point of any body is farther
+    /// from a joint's origin than the bound says.
+    #[test]
+    #[allow(clippy::needless_range_loop)] // j is joint j + 1 in two arrays and a frame query
+    fn lever_bounds_hold_over_random_configurations() {
+        let mut state = 0x1234_5678_9abc_def0_u64;
+        let mut uniform = move |lo: f64, hi: f64| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let caps = SHIPPED_COLLISION_MODEL.arm_bodies.map(|c| (c.z0, c.z1, c.radius));
+        for spec in [&LEFT_ARM, &RIGHT_ARM] {
+            let arm = ArmModel::<f64>::new(spec).expect("arm");
+            let (levers, chain) = lever_bounds(&arm, &caps);
+            let mut tightest = f64::INFINITY;
+            for _ in 0..2000 {
+                let q: [f64; ARM_DOF] =
+                    core::array::from_fn(|j| uniform(arm.lower_limits()[j], arm.upper_limits()[j]));
+                let f = arm.frames(&q);
+                for (b, &(z0, z1, r)) in caps.iter().enumerate() {
+                    let link = body_link(b);
+                    let frame = f.link(link);
+                    let ends = [z0, z1].map(|z| apply(frame, &Vector3::new(0.0, 0.0, z)));
+                    for j in 0..link.index() {
+                        let o = f.joint_position(j + 1).expect("joint");
+                        let far = ends.iter().map(|p| (p - o).norm()).fold(0.0, f64::max) + r;
+                        assert!(far <= levers[b][j] + 1e-12, "body {b} joint {j}: {far} > {}", levers[b][j]);
+                        tightest = tightest.min(levers[b][j] - far);
+                    }
+                }
+                let l7 = f.link(Link::L7).translation.vector;
+                for (j, &bound) in chain.iter().enumerate() {
+                    let o = f.joint_position(j + 1).expect("joint");
+                    assert!((l7 - o).norm() <= bound + 1e-12);
+                }
+            }
+            // Not vacuous: at some configuration a bound is nearly reached.
+            assert!(tightest < 1e-3, "bounds never tight: {tightest}");
         }
     }
 }

@@ -147,12 +147,36 @@ impl<T: Real, const N: usize, const M: usize> QpProblem<T, N, M> {
     }
 }
 
+/// `a[..n] · b[..n]` with four partial sums in a fixed order: the same bits on every target,
+/// and four independent chains instead of one (a single running sum is latency-bound).
+#[inline]
 fn dot<T: Real, const N: usize>(a: &[T; N], b: &[T; N], n: usize) -> T {
-    let mut s = T::zero();
-    for i in 0..n {
-        s += a[i] * b[i];
+    let n = if n > N { N } else { n };
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [T::zero(); 4];
+    let (mut ca, mut cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
     }
-    s
+    let mut tail = T::zero();
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        tail += *x * *y;
+    }
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + tail
+}
+
+/// `√(a² + b²)` for a Givens rotation, `b ≠ 0`: scaled by the larger magnitude so neither
+/// square overflows or underflows (libm's `hypot` is exact to the last bit but several times
+/// slower, and a rotation needs no more than a correctly rounded square root gives).
+#[inline]
+fn givens_norm<T: Real>(a: T, b: T) -> T {
+    let (fa, fb) = (real::abs(a), real::abs(b));
+    let big = if fa > fb { fa } else { fb };
+    let (x, y) = (fa / big, fb / big);
+    big * real::sqrt(x * x + y * y)
 }
 
 /// The result of a solve.
@@ -596,7 +620,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
             if b == T::zero() {
                 continue;
             }
-            let h = real::hypot(a, b);
+            let h = givens_norm(a, b);
             let (c, s) = (a / h, b / h);
             d[k - 1] = h;
             d[k] = T::zero();
@@ -638,7 +662,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
             if b == T::zero() {
                 continue;
             }
-            let h = real::hypot(a, b);
+            let h = givens_norm(a, b);
             let (c, s) = (a / h, b / h);
             self.r[k][k] = h;
             self.r[k + 1][k] = T::zero();
