@@ -13,6 +13,7 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod policy;
 pub mod safety;
 
 pub use marc_ik as ik;

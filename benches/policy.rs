@@ -1,0 +1,2 @@
+//! Policy forward-pass benchmarks (work in progress).
+fn main() {}
