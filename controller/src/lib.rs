@@ -13,8 +13,10 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod bundle;
 pub mod policy;
 pub mod safety;
+pub mod task;
 
 pub use marc_ik as ik;
 

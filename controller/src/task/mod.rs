@@ -1,0 +1,119 @@
+//! The four tasks of the paper, their agents, and the network sizes compiled into the
+//! controller.
+//!
+//! One source of truth for the harness and the firmware: the harness trains with these
+//! definitions, the bundle names a [`TaskId`], and the controller checks that the bundle's
+//! agents are the ones the task needs.
+
+use serde::{Deserialize, Serialize};
+
+/// Observation vector length of every agent, every task (entries a task does not use are
+/// zero): the compiled input width of every policy.
+pub const OBS_DIM: usize = 64;
+/// Hidden width of the compiled policies (two tanh layers).
+pub const POLICY_WIDTH: usize = 64;
+/// Action length of an arm agent: one joint increment per joint, rad per decision step.
+pub const ARM_ACTION_DIM: usize = 7;
+/// Action length of the wheel agent: four steer angles (rad) and four wheel speeds (rad/s).
+pub const WHEEL_ACTION_DIM: usize = 8;
+/// Most agents in a task (box transport: wheels, left arm, right arm).
+pub const MAX_AGENTS: usize = 3;
+
+/// A task of the paper (section 4), with its CLI name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum TaskId {
+    /// Task 1, `bolt-pick-place`: each arm picks its bolt and places it into the UGV platform.
+    BoltPickPlace,
+    /// Task 2, `beam-plate`: the left arm aligns the steel plate with the beam, the right arm
+    /// inserts the bolt.
+    BeamPlate,
+    /// Task 3, `bolt-handover`: the left arm picks the bolt and hands it to the right arm,
+    /// which installs it on the beam.
+    BoltHandover,
+    /// Task 4, `box-transport`: the wheels bring the robot to the box, both arms reach its
+    /// handles, IK lifts it.
+    BoxTransport,
+}
+
+impl TaskId {
+    /// All tasks, in the paper's order.
+    pub const ALL: [TaskId; 4] =
+        [TaskId::BoltPickPlace, TaskId::BeamPlate, TaskId::BoltHandover, TaskId::BoxTransport];
+
+    /// The CLI name (`bolt-pick-place`, ...).
+    pub const fn name(self) -> &'static str {
+        match self {
+            TaskId::BoltPickPlace => "bolt-pick-place",
+            TaskId::BeamPlate => "beam-plate",
+            TaskId::BoltHandover => "bolt-handover",
+            TaskId::BoxTransport => "box-transport",
+        }
+    }
+
+    /// The task with this CLI name.
+    pub fn from_name(name: &str) -> Option<TaskId> {
+        TaskId::ALL.into_iter().find(|t| t.name() == name)
+    }
+
+    /// The agents of the task, in bundle order.
+    pub const fn agents(self) -> &'static [AgentRole] {
+        match self {
+            TaskId::BoltPickPlace | TaskId::BeamPlate | TaskId::BoltHandover => {
+                &[AgentRole::LeftArm, AgentRole::RightArm]
+            }
+            TaskId::BoxTransport => &[AgentRole::Wheels, AgentRole::LeftArm, AgentRole::RightArm],
+        }
+    }
+
+    /// Decision steps per episode (paper section 4; one step is 0.1 s).
+    pub const fn episode_steps(self) -> u32 {
+        match self {
+            TaskId::BoltPickPlace => 20,
+            TaskId::BeamPlate => 30,
+            TaskId::BoltHandover => 25,
+            TaskId::BoxTransport => 50,
+        }
+    }
+}
+
+impl core::fmt::Display for TaskId {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One agent of a task.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum AgentRole {
+    /// The left arm (+y side): 7 joint increments.
+    LeftArm,
+    /// The right arm (−y side): 7 joint increments.
+    RightArm,
+    /// The wheeled base: 4 steer angles and 4 wheel speeds.
+    Wheels,
+}
+
+impl AgentRole {
+    /// The length of the agent's action.
+    pub const fn action_dim(self) -> usize {
+        match self {
+            AgentRole::LeftArm | AgentRole::RightArm => ARM_ACTION_DIM,
+            AgentRole::Wheels => WHEEL_ACTION_DIM,
+        }
+    }
+
+    /// A short name for messages.
+    pub const fn name(self) -> &'static str {
+        match self {
+            AgentRole::LeftArm => "left arm",
+            AgentRole::RightArm => "right arm",
+            AgentRole::Wheels => "wheels",
+        }
+    }
+}
+
+impl core::fmt::Display for AgentRole {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
