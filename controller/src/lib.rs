@@ -14,6 +14,7 @@
 #![warn(missing_docs)]
 
 pub mod bundle;
+pub mod phase;
 pub mod policy;
 pub mod safety;
 pub mod task;

@@ -7,6 +7,9 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod observation;
+pub mod predicates;
+
 /// Observation vector length of every agent, every task (entries a task does not use are
 /// zero): the compiled input width of every policy.
 pub const OBS_DIM: usize = 64;

@@ -1,0 +1,369 @@
+//! The per-arm phase machine: who moves the arm this cycle, the policy or the analytic IK.
+//!
+//! ```text
+//! tasks 1-2, and task 3's right arm after it received the bolt:
+//!   Approach (policy) → Grasp (IK line, close) → Transport (policy) → Place (IK line)
+//!   → Release (open) → Done
+//! task 3, left:   Approach → Grasp → Transport (to the hand-over point) → HandOver (hold still
+//!                 until the right arm has closed on the bolt) → Release → Done
+//! task 3, right:  Approach → Receive (IK line to the bolt in the left gripper, close; only
+//!                 while the left arm is in HandOver) → Transport → Place → Release → Done
+//! task 4, each:   Approach (policy to its handle) → Grasp → AwaitLift (until the other arm
+//!                 has grasped too) → Lift (both arms, IK line up) → Done
+//! any phase:      a fault → Hold (latched until the controller is reset)
+//! ```
+//!
+//! [`next_phase`] is a pure function of the current phase and this cycle's [`PhaseEvents`]:
+//! every transition is unit-tested below.
+
+use crate::task::TaskId;
+
+/// Which arm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// The left arm (+y).
+    Left,
+    /// The right arm (−y).
+    Right,
+}
+
+impl Side {
+    /// 0 for left, 1 for right (array index).
+    pub const fn index(self) -> usize {
+        match self {
+            Side::Left => 0,
+            Side::Right => 1,
+        }
+    }
+}
+
+/// What an arm is doing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// The policy brings the gripper to its object (or handle).
+    Approach,
+    /// IK: straight line to the object, then close the gripper.
+    Grasp,
+    /// The policy carries the object towards its target (or the hand-over point).
+    Transport,
+    /// IK: straight line to the target.
+    Place,
+    /// Open the gripper.
+    Release,
+    /// Task 3, left arm: hold the bolt still at the hand-over point for the right arm.
+    HandOver,
+    /// Task 3, right arm: IK line to the bolt in the left gripper, then close.
+    Receive,
+    /// Task 4: holding a handle, waiting for the other arm to hold its handle.
+    AwaitLift,
+    /// Task 4: both arms lift the box along a vertical IK line.
+    Lift,
+    /// Finished.
+    Done,
+    /// Stopped after a fault: the command holds the arm where it is.
+    Hold,
+}
+
+impl Phase {
+    /// The policy moves the arm in this phase.
+    pub const fn uses_policy(self) -> bool {
+        matches!(self, Phase::Approach | Phase::Transport)
+    }
+
+    /// The analytic IK moves the arm along a straight line in this phase.
+    pub const fn uses_ik(self) -> bool {
+        matches!(self, Phase::Grasp | Phase::Place | Phase::Receive | Phase::Lift)
+    }
+
+    /// The arm holds its object (the gripper is closed on it).
+    pub const fn holds(self) -> bool {
+        matches!(self, Phase::Transport | Phase::Place | Phase::HandOver | Phase::AwaitLift | Phase::Lift)
+    }
+
+    /// A stable code for the status and the wire.
+    pub const fn code(self) -> u8 {
+        match self {
+            Phase::Approach => 0,
+            Phase::Grasp => 1,
+            Phase::Transport => 2,
+            Phase::Place => 3,
+            Phase::Release => 4,
+            Phase::HandOver => 5,
+            Phase::Receive => 6,
+            Phase::AwaitLift => 7,
+            Phase::Lift => 8,
+            Phase::Done => 9,
+            Phase::Hold => 10,
+        }
+    }
+}
+
+/// This cycle's facts about one arm, from the sensor frame and the phase's own progress.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PhaseEvents {
+    /// The gripper is within the hand-over distance of its object (or handle) and aligned:
+    /// the paper's condition for handing over to IK.
+    pub ready_for_ik: bool,
+    /// The fingertips are within the hand-over distance of the target: the policy's transport
+    /// is over, the IK place line takes the last part.
+    pub near_target: bool,
+    /// This phase's IK line has reached its end.
+    pub line_done: bool,
+    /// The gripper has finished closing or opening (its cycle count has elapsed).
+    pub gripper_done: bool,
+    /// The other arm's phase.
+    pub partner: Phase,
+    /// A fault this cycle that stops the arm.
+    pub fault: bool,
+}
+
+/// The phase after this cycle.
+pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> Phase {
+    if phase == Phase::Hold || ev.fault {
+        return Phase::Hold;
+    }
+    let handover = task == TaskId::BoltHandover;
+    let boxes = task == TaskId::BoxTransport;
+    match phase {
+        Phase::Approach => {
+            if !ev.ready_for_ik {
+                Phase::Approach
+            } else if handover && side == Side::Right {
+                // The bolt is in the left gripper: take it only while the left arm offers it.
+                if ev.partner == Phase::HandOver { Phase::Receive } else { Phase::Approach }
+            } else {
+                Phase::Grasp
+            }
+        }
+        Phase::Grasp => {
+            if !(ev.line_done && ev.gripper_done) {
+                Phase::Grasp
+            } else if boxes {
+                Phase::AwaitLift
+            } else {
+                Phase::Transport
+            }
+        }
+        Phase::Receive => {
+            if ev.line_done && ev.gripper_done {
+                Phase::Transport
+            } else {
+                Phase::Receive
+            }
+        }
+        Phase::Transport => {
+            if !ev.near_target {
+                Phase::Transport
+            } else if handover && side == Side::Left {
+                Phase::HandOver
+            } else {
+                Phase::Place
+            }
+        }
+        Phase::HandOver => {
+            // The right arm holds the bolt once it is past Receive.
+            if matches!(ev.partner, Phase::Transport | Phase::Place | Phase::Release | Phase::Done) {
+                Phase::Release
+            } else {
+                Phase::HandOver
+            }
+        }
+        Phase::Place => {
+            if ev.line_done {
+                Phase::Release
+            } else {
+                Phase::Place
+            }
+        }
+        Phase::Release => {
+            if ev.gripper_done {
+                Phase::Done
+            } else {
+                Phase::Release
+            }
+        }
+        Phase::AwaitLift => {
+            if matches!(ev.partner, Phase::AwaitLift | Phase::Lift) {
+                Phase::Lift
+            } else {
+                Phase::AwaitLift
+            }
+        }
+        Phase::Lift => {
+            if ev.line_done {
+                Phase::Done
+            } else {
+                Phase::Lift
+            }
+        }
+        Phase::Done => Phase::Done,
+        Phase::Hold => Phase::Hold,
+    }
+}
+
+/// The gripper command of a phase: closed (true) or open.
+pub const fn gripper_closed(phase: Phase, line_done: bool) -> bool {
+    match phase {
+        // Close once the fingertips have arrived.
+        Phase::Grasp | Phase::Receive => line_done,
+        Phase::Transport | Phase::Place | Phase::HandOver | Phase::AwaitLift | Phase::Lift => true,
+        Phase::Approach | Phase::Release | Phase::Done => false,
+        // Keep whatever it was: the controller holds the previous gripper command.
+        Phase::Hold => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ALL: [Phase; 11] = [
+        Phase::Approach,
+        Phase::Grasp,
+        Phase::Transport,
+        Phase::Place,
+        Phase::Release,
+        Phase::HandOver,
+        Phase::Receive,
+        Phase::AwaitLift,
+        Phase::Lift,
+        Phase::Done,
+        Phase::Hold,
+    ];
+
+    fn quiet() -> PhaseEvents {
+        PhaseEvents {
+            ready_for_ik: false,
+            near_target: false,
+            line_done: false,
+            gripper_done: false,
+            partner: Phase::Approach,
+            fault: false,
+        }
+    }
+
+    fn step(task: TaskId, side: Side, phase: Phase, edit: impl Fn(&mut PhaseEvents)) -> Phase {
+        let mut ev = quiet();
+        edit(&mut ev);
+        next_phase(task, side, phase, &ev)
+    }
+
+    #[test]
+    fn nothing_happens_without_an_event() {
+        for task in TaskId::ALL {
+            for side in [Side::Left, Side::Right] {
+                for phase in ALL {
+                    // AwaitLift and HandOver react to the partner; give them a partner that
+                    // does not trigger them.
+                    assert_eq!(step(task, side, phase, |_| {}), phase, "{task} {side:?} {phase:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_fault_holds_from_every_phase_and_hold_is_latched() {
+        for task in TaskId::ALL {
+            for side in [Side::Left, Side::Right] {
+                for phase in ALL {
+                    assert_eq!(step(task, side, phase, |e| e.fault = true), Phase::Hold);
+                }
+                let everything = |e: &mut PhaseEvents| {
+                    e.ready_for_ik = true;
+                    e.near_target = true;
+                    e.line_done = true;
+                    e.gripper_done = true;
+                    e.partner = Phase::Done;
+                };
+                assert_eq!(step(task, side, Phase::Hold, everything), Phase::Hold);
+            }
+        }
+    }
+
+    #[test]
+    fn pick_and_place_sequence() {
+        for task in [TaskId::BoltPickPlace, TaskId::BeamPlate] {
+            for side in [Side::Left, Side::Right] {
+                assert_eq!(step(task, side, Phase::Approach, |e| e.ready_for_ik = true), Phase::Grasp);
+                assert_eq!(
+                    step(task, side, Phase::Grasp, |e| e.line_done = true),
+                    Phase::Grasp,
+                    "still closing"
+                );
+                assert_eq!(
+                    step(task, side, Phase::Grasp, |e| e.gripper_done = true),
+                    Phase::Grasp,
+                    "not there"
+                );
+                let grasped = |e: &mut PhaseEvents| {
+                    e.line_done = true;
+                    e.gripper_done = true;
+                };
+                assert_eq!(step(task, side, Phase::Grasp, grasped), Phase::Transport);
+                assert_eq!(step(task, side, Phase::Transport, |e| e.near_target = true), Phase::Place);
+                assert_eq!(step(task, side, Phase::Place, |e| e.line_done = true), Phase::Release);
+                assert_eq!(step(task, side, Phase::Release, |e| e.gripper_done = true), Phase::Done);
+                assert_eq!(step(task, side, Phase::Done, |e| e.ready_for_ik = true), Phase::Done);
+            }
+        }
+    }
+
+    #[test]
+    fn hand_over_sequence() {
+        let t = TaskId::BoltHandover;
+        // Left picks and carries to the hand-over point, then offers.
+        assert_eq!(step(t, Side::Left, Phase::Approach, |e| e.ready_for_ik = true), Phase::Grasp);
+        assert_eq!(step(t, Side::Left, Phase::Transport, |e| e.near_target = true), Phase::HandOver);
+        // Right approaches but waits until the left arm offers.
+        assert_eq!(step(t, Side::Right, Phase::Approach, |e| e.ready_for_ik = true), Phase::Approach);
+        let offered = |e: &mut PhaseEvents| {
+            e.ready_for_ik = true;
+            e.partner = Phase::HandOver;
+        };
+        assert_eq!(step(t, Side::Right, Phase::Approach, offered), Phase::Receive);
+        assert_eq!(step(t, Side::Right, Phase::Receive, |e| e.line_done = true), Phase::Receive);
+        let received = |e: &mut PhaseEvents| {
+            e.line_done = true;
+            e.gripper_done = true;
+        };
+        assert_eq!(step(t, Side::Right, Phase::Receive, received), Phase::Transport);
+        // Left lets go only once the right arm holds the bolt.
+        assert_eq!(step(t, Side::Left, Phase::HandOver, |e| e.partner = Phase::Receive), Phase::HandOver);
+        for partner in [Phase::Transport, Phase::Place, Phase::Release, Phase::Done] {
+            assert_eq!(step(t, Side::Left, Phase::HandOver, |e| e.partner = partner), Phase::Release);
+        }
+        // Right installs.
+        assert_eq!(step(t, Side::Right, Phase::Transport, |e| e.near_target = true), Phase::Place);
+    }
+
+    #[test]
+    fn box_lift_waits_for_both_arms() {
+        let t = TaskId::BoxTransport;
+        for side in [Side::Left, Side::Right] {
+            let grasped = |e: &mut PhaseEvents| {
+                e.line_done = true;
+                e.gripper_done = true;
+            };
+            assert_eq!(step(t, side, Phase::Grasp, grasped), Phase::AwaitLift);
+            assert_eq!(step(t, side, Phase::AwaitLift, |e| e.partner = Phase::Grasp), Phase::AwaitLift);
+            assert_eq!(step(t, side, Phase::AwaitLift, |e| e.partner = Phase::AwaitLift), Phase::Lift);
+            assert_eq!(step(t, side, Phase::AwaitLift, |e| e.partner = Phase::Lift), Phase::Lift);
+            assert_eq!(step(t, side, Phase::Lift, |e| e.line_done = true), Phase::Done);
+        }
+    }
+
+    #[test]
+    fn phase_properties_are_consistent() {
+        for phase in ALL {
+            assert!(!(phase.uses_policy() && phase.uses_ik()), "{phase:?}");
+            if phase.holds() {
+                assert!(gripper_closed(phase, false), "{phase:?} holds with an open gripper");
+            }
+        }
+        for (i, a) in ALL.iter().enumerate() {
+            for b in ALL.iter().skip(i + 1) {
+                assert_ne!(a.code(), b.code(), "{a:?} and {b:?} share a code");
+            }
+        }
+    }
+}

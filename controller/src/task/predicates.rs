@@ -1,0 +1,47 @@
+//! When reinforcement learning hands over to the analytic IK (paper section 3): the gripper is
+//! close to the object and aligned with it. Shared by the harness (which grants the grasp at
+//! once during training) and the controller (which then runs the IK phase).
+
+/// Distance between two points, m.
+pub fn distance(a: &[f32; 3], b: &[f32; 3]) -> f32 {
+    let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    libm::sqrtf(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+}
+
+/// The gripper's fingertip centre is within `handover_distance` (m; the paper's 0.10) of the
+/// object centre.
+pub fn within_reach(fingertips: &[f32; 3], object: &[f32; 3], handover_distance: f32) -> bool {
+    distance(fingertips, object) < handover_distance
+}
+
+/// Object centre, fingertip centre and palm centre are collinear within `tolerance` (m): the
+/// object's distance from the palm→fingertip line is below it, and the object lies ahead of
+/// the palm (a gripper that points away from the object is not aligned, however collinear).
+/// A degenerate gripper (palm and fingertips less than 1 mm apart) is never aligned.
+pub fn aligned(palm: &[f32; 3], fingertips: &[f32; 3], object: &[f32; 3], tolerance: f32) -> bool {
+    let axis = [fingertips[0] - palm[0], fingertips[1] - palm[1], fingertips[2] - palm[2]];
+    let length = libm::sqrtf(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+    if !(length > 1e-3) {
+        return false;
+    }
+    let u = [axis[0] / length, axis[1] / length, axis[2] / length];
+    let v = [object[0] - palm[0], object[1] - palm[1], object[2] - palm[2]];
+    let along = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    if !(along > 0.0) {
+        return false;
+    }
+    let off = [v[0] - along * u[0], v[1] - along * u[1], v[2] - along * u[2]];
+    let off_distance = libm::sqrtf(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]);
+    off_distance < tolerance
+}
+
+/// The paper's hand-over condition: within reach and aligned.
+pub fn ready_for_ik(
+    palm: &[f32; 3],
+    fingertips: &[f32; 3],
+    object: &[f32; 3],
+    handover_distance: f32,
+    tolerance: f32,
+) -> bool {
+    within_reach(fingertips, object, handover_distance) && aligned(palm, fingertips, object, tolerance)
+}
