@@ -14,11 +14,16 @@
 #![warn(missing_docs)]
 
 pub mod bundle;
+pub mod controller;
+pub mod frames;
 pub mod phase;
 pub mod policy;
 pub mod safety;
+pub mod selftest;
 pub mod task;
 
+pub use controller::{Controller, ControllerError};
+pub use frames::{CommandFrame, CycleStatus, Faults, SensorFrame};
 pub use marc_ik as ik;
 
 use marc_ik::{ArmModel, ModelError, Real};

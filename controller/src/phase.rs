@@ -80,6 +80,24 @@ impl Phase {
         matches!(self, Phase::Transport | Phase::Place | Phase::HandOver | Phase::AwaitLift | Phase::Lift)
     }
 
+    /// The phase of a [`code`](Self::code).
+    pub const fn from_code(code: u8) -> Option<Phase> {
+        Some(match code {
+            0 => Phase::Approach,
+            1 => Phase::Grasp,
+            2 => Phase::Transport,
+            3 => Phase::Place,
+            4 => Phase::Release,
+            5 => Phase::HandOver,
+            6 => Phase::Receive,
+            7 => Phase::AwaitLift,
+            8 => Phase::Lift,
+            9 => Phase::Done,
+            10 => Phase::Hold,
+            _ => return None,
+        })
+    }
+
     /// A stable code for the status and the wire.
     pub const fn code(self) -> u8 {
         match self {
@@ -364,6 +382,7 @@ mod tests {
             for b in ALL.iter().skip(i + 1) {
                 assert_ne!(a.code(), b.code(), "{a:?} and {b:?} share a code");
             }
+            assert_eq!(Phase::from_code(a.code()), Some(*a));
         }
     }
 }

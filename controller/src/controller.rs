@@ -1,0 +1,616 @@
+//! [`Controller::step`]: one control cycle (../shared/DESIGN.md, "The controller cycle").
+//!
+//! 1. validate the sensor frame (any fault: the hold command, with the fault bits);
+//! 2. forward kinematics of both arms; the phase machine's events and transitions;
+//! 3. on decision cycles (every `decimation` cycles) build every agent's observation,
+//!    normalise it, run its policy, decode the action;
+//! 4. per arm, the proposal: policy phases spread the decided joint increment over the
+//!    decision period, IK phases follow their straight Cartesian line, the rest stand still;
+//! 5. the safety filter makes the proposal safe (or brakes);
+//! 6. the command and the status.
+//!
+//! No heap, no panics, no clock (time comes in the frame), no global state; every loop has a
+//! fixed bound.
+
+use nalgebra::Vector3;
+
+use crate::bundle::{Bundle, BundleError, BundlePayload, PhaseParams};
+use crate::frames::{CommandFrame, CycleStatus, FRAME_OBSTACLES, Faults, ObstacleBox, SensorFrame};
+use crate::phase::{Phase, PhaseEvents, Side, gripper_closed, next_phase};
+use crate::policy::{ActionDecoder, Mlp, MlpScratch, Normalizer, ParamError};
+use crate::safety::geometry::{Capsule, Cuboid, Shape};
+use crate::safety::{
+    FilterConfig, FilterInput, FilterOutcome, Obstacle, SHIPPED_COLLISION_MODEL, SafetyFilter,
+};
+use crate::task::observation::{LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of};
+use crate::task::predicates::{distance, ready_for_ik};
+use crate::task::{ARM_ACTION_DIM, AgentRole, OBS_DIM, POLICY_WIDTH, TaskId, WHEEL_ACTION_DIM};
+use marc_ik::pose::{Pose, pose};
+use marc_ik::{ARM_DOF, ArmModel, Link, ModelError, ToolFrame};
+
+/// Fastest an object may move between two frames before the frame is refused, m/s (a held
+/// object moves with the gripper, well below this).
+pub const MAX_OBJECT_SPEED_M_S: f32 = 3.0;
+/// Slack on the object-jump test for perception noise, m.
+pub const OBJECT_JUMP_SLACK_M: f32 = 0.02;
+/// A measured joint angle this far outside its limits is a sensor fault, rad.
+pub const JOINT_RANGE_SLACK_RAD: f32 = 0.05;
+/// Most control periods between two frames before it counts as a jump.
+pub const MAX_FRAME_GAP_PERIODS: u64 = 3;
+/// Longest IK line, control cycles (bounds the line's duration whatever the geometry).
+pub const MAX_LINE_CYCLES: u32 = 100_000;
+
+type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
+type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
+
+/// One agent's network with its normaliser and decoder, borrowing the bundle.
+#[derive(Clone, Copy, Debug)]
+struct AgentPolicy<'a, const OUT: usize> {
+    normalizer: Normalizer<'a, OBS_DIM>,
+    network: Mlp<'a, OBS_DIM, POLICY_WIDTH, OUT>,
+    decoder: ActionDecoder<'a, OUT>,
+}
+
+impl<'a, const OUT: usize> AgentPolicy<'a, OUT> {
+    fn new(record: &crate::bundle::AgentRecord<'a>) -> Result<Self, ParamError> {
+        Ok(Self {
+            normalizer: Normalizer::new(record.obs_mean, record.obs_std)?,
+            network: Mlp::from_le_bytes(record.params)?,
+            decoder: ActionDecoder::new(record.action_scale)?,
+        })
+    }
+
+    /// The decoded action, or `None` when anything on the way was not finite.
+    fn act(&self, obs: &[f32; OBS_DIM], scratch: &mut MlpScratch<POLICY_WIDTH>) -> Option<[f32; OUT]> {
+        let x = self.normalizer.apply(obs).ok()?;
+        let decoded = self.decoder.decode(&self.network.forward(&x, scratch));
+        decoded.is_clean().then_some(decoded.command)
+    }
+}
+
+/// Why a controller could not be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ControllerError {
+    /// The bundle was refused.
+    Bundle(BundleError),
+    /// A policy tensor was refused (the bundle checks make this unreachable for a parsed bundle).
+    Policy(ParamError),
+    /// The arm model does not build.
+    Model(ModelError),
+    /// The safety filter's configuration was refused.
+    Filter(crate::safety::ConfigError),
+}
+
+impl core::fmt::Display for ControllerError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ControllerError::Bundle(e) => write!(f, "bundle: {e}"),
+            ControllerError::Policy(e) => write!(f, "policy: {e}"),
+            ControllerError::Model(e) => write!(f, "arm model: {e}"),
+            ControllerError::Filter(e) => write!(f, "safety filter: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for ControllerError {}
+
+/// A straight Cartesian line of the fingertip frame, followed by IK one cycle at a time.
+#[derive(Clone, Copy, Debug)]
+struct IkLine {
+    start: Pose<f32>,
+    goal: Pose<f32>,
+    /// Cycles the whole line takes.
+    cycles: u32,
+    /// Cycles done.
+    done: u32,
+}
+
+impl IkLine {
+    fn new(start: Pose<f32>, goal: Pose<f32>, speed_m_s: f32, dt: f32) -> Self {
+        let length = (goal.translation.vector - start.translation.vector).norm();
+        let per_cycle = speed_m_s * dt;
+        let cycles =
+            if per_cycle > 0.0 && length.is_finite() { libm::ceilf(length / per_cycle) } else { 1.0 };
+        let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
+        IkLine { start, goal, cycles, done: 0 }
+    }
+
+    fn finished(&self) -> bool {
+        self.done >= self.cycles
+    }
+}
+
+/// One arm's phase-machine state.
+#[derive(Clone, Copy, Debug)]
+struct ArmState {
+    phase: Phase,
+    line: Option<IkLine>,
+    /// Cycles since the gripper command last changed.
+    gripper_cycles: u32,
+    gripper_closed: bool,
+    /// Joint increment decided by the policy for this decision step, rad.
+    increment: [f32; ARM_DOF],
+}
+
+impl ArmState {
+    const START: ArmState = ArmState {
+        phase: Phase::Approach,
+        line: None,
+        gripper_cycles: 0,
+        gripper_closed: false,
+        increment: [0.0; ARM_DOF],
+    };
+}
+
+/// The last accepted frame's facts, for the sequence, timestamp and jump checks.
+#[derive(Clone, Copy, Debug)]
+struct Previous {
+    sequence: u32,
+    timestamp_us: u64,
+    objects: [[f32; 3]; 2],
+}
+
+/// The runtime: a validated bundle's policies, the arm models, the safety filter and the
+/// state of the phase machines.
+#[derive(Clone, Debug)]
+pub struct Controller<'a> {
+    task: TaskId,
+    dt: f32,
+    decimation: u16,
+    phase_params: PhaseParams,
+    arms: [ArmModel<f32>; 2],
+    filter: SafetyFilter<f32>,
+    arm_policies: [ArmPolicy<'a>; 2],
+    wheel_policy: Option<WheelPolicy<'a>>,
+    scratch: MlpScratch<POLICY_WIDTH>,
+    state: [ArmState; 2],
+    wheels: [f32; WHEEL_ACTION_DIM],
+    actions: LastActions,
+    previous: Option<Previous>,
+    last_command: CommandFrame,
+    cycle: u64,
+}
+
+/// The held object's capsule in link 7's frame, per task and arm: a bolt (0.10 m long, r 8 mm)
+/// held at the fingertip centre along the gripper axis; the plate is approximated by a
+/// capsule across the gripper; the box (held by both arms) is left to the scene.
+fn held_capsule(task: TaskId, side: Side, tip_in_l7: &Pose<f32>) -> Option<Capsule<f32>> {
+    let c = tip_in_l7.translation.vector;
+    let axis = tip_in_l7.rotation.matrix().column(2).into_owned();
+    let across = tip_in_l7.rotation.matrix().column(0).into_owned();
+    match (task, side) {
+        (TaskId::BoxTransport, _) => None,
+        (TaskId::BeamPlate, Side::Left) => {
+            Some(Capsule { a: c - across * 0.10, b: c + across * 0.10, radius: 0.02 })
+        }
+        _ => Some(Capsule { a: c - axis * 0.05, b: c + axis * 0.05, radius: 0.008 }),
+    }
+}
+
+impl<'a> Controller<'a> {
+    /// Parses and checks `bundle` for the shipped robot, then builds the controller.
+    pub fn from_bytes(bundle: &'a [u8]) -> Result<Self, ControllerError> {
+        let bundle = Bundle::parse(bundle).map_err(ControllerError::Bundle)?;
+        Self::new(bundle.payload)
+    }
+
+    /// A controller for an already validated payload.
+    pub fn new(payload: BundlePayload<'a>) -> Result<Self, ControllerError> {
+        let arms = [
+            ArmModel::new(&marc_ik::LEFT_ARM).map_err(ControllerError::Model)?,
+            ArmModel::new(&marc_ik::RIGHT_ARM).map_err(ControllerError::Model)?,
+        ];
+        let f = payload.filter;
+        let mut config = FilterConfig::<f32>::default_100hz();
+        config.dt = payload.control_period_s;
+        config.safety_distance = f.safety_distance_m;
+        config.activation_distance = f.activation_distance_m;
+        config.gamma = f.barrier_gamma;
+        config.joint_margin = f.joint_margin_rad;
+        config.joint_acceleration = [f.joint_acceleration_rad_s2.unwrap_or(f32::INFINITY); ARM_DOF];
+        config.max_iterations = f.max_iterations as u32;
+        let [left, right] = arms.clone();
+        let filter = SafetyFilter::new(left, right, &SHIPPED_COLLISION_MODEL, config)
+            .map_err(ControllerError::Filter)?;
+        let record = |role: AgentRole| payload.agents.iter().find(|a| a.role == role);
+        let missing = ControllerError::Bundle(BundleError::WrongAgents {
+            task: payload.task,
+            index: 0,
+            expected: Some(AgentRole::LeftArm),
+            found: None,
+        });
+        let arm_policy = |role| match record(role) {
+            Some(r) => ArmPolicy::new(r).map_err(ControllerError::Policy),
+            None => Err(missing.clone()),
+        };
+        let arm_policies = [arm_policy(AgentRole::LeftArm)?, arm_policy(AgentRole::RightArm)?];
+        let wheel_policy = match record(AgentRole::Wheels) {
+            Some(r) => Some(WheelPolicy::new(r).map_err(ControllerError::Policy)?),
+            None => None,
+        };
+        Ok(Controller {
+            task: payload.task,
+            dt: payload.control_period_s,
+            decimation: payload.decimation,
+            phase_params: payload.phase,
+            arms,
+            filter,
+            arm_policies,
+            wheel_policy,
+            scratch: MlpScratch::new(),
+            state: [ArmState::START; 2],
+            wheels: [0.0; WHEEL_ACTION_DIM],
+            actions: LastActions::default(),
+            previous: None,
+            last_command: CommandFrame::default(),
+            cycle: 0,
+        })
+    }
+
+    /// The task.
+    pub fn task(&self) -> TaskId {
+        self.task
+    }
+
+    /// Current phase of an arm.
+    pub fn phase(&self, side: Side) -> Phase {
+        self.state.get(side.index()).map_or(Phase::Hold, |s| s.phase)
+    }
+
+    /// Back to the start of the task: phases, actions, timing checks and the filter's warm
+    /// start are forgotten (the bundle stays).
+    pub fn reset(&mut self) {
+        self.state = [ArmState::START; 2];
+        self.wheels = [0.0; WHEEL_ACTION_DIM];
+        self.actions = LastActions::default();
+        self.previous = None;
+        self.last_command = CommandFrame::default();
+        self.cycle = 0;
+        self.filter.reset();
+    }
+
+    /// One control cycle.
+    pub fn step(&mut self, frame: &SensorFrame) -> CommandFrame {
+        let faults = self.validate(frame);
+        if faults.forces_hold() {
+            return self.hold(frame, faults);
+        }
+        self.previous = Some(Previous {
+            sequence: frame.sequence,
+            timestamp_us: frame.timestamp_us,
+            objects: [frame.objects[0].position, frame.objects[1].position],
+        });
+        let mut faults = faults;
+        let dt = self.dt;
+        // Forward kinematics: fingertip, palm and link-7 poses of both arms.
+        let tips = [0, 1].map(|a| self.arms[a].forward(&frame.arm_q[a], ToolFrame::Fingertips));
+        let palms = [0, 1].map(|a| self.arms[a].forward(&frame.arm_q[a], ToolFrame::Palm));
+        let link7 = [0, 1].map(|a| *self.arms[a].frames(&frame.arm_q[a]).link(Link::L7));
+        // Phase machine: events from this frame, transitions from the phases as they were.
+        let before = [self.state[0].phase, self.state[1].phase];
+        for side in [Side::Left, Side::Right] {
+            let a = side.index();
+            let (object, target) = self.object_and_target(side, frame);
+            let tip = tips[a].translation.vector;
+            let tip_arr = [tip.x, tip.y, tip.z];
+            let palm = palms[a].translation.vector;
+            let palm_arr = [palm.x, palm.y, palm.z];
+            let p = &self.phase_params;
+            let st = &self.state[a];
+            let events = PhaseEvents {
+                ready_for_ik: ready_for_ik(
+                    &palm_arr,
+                    &tip_arr,
+                    &object,
+                    p.handover_distance_m,
+                    p.alignment_tolerance_m,
+                ),
+                near_target: distance(&tip_arr, &target) < p.handover_distance_m,
+                line_done: st.line.is_some_and(|l| l.finished()),
+                gripper_done: st.gripper_cycles >= p.grasp_cycles as u32,
+                partner: before[1 - a],
+                fault: false,
+            };
+            let next = next_phase(self.task, side, st.phase, &events);
+            if next != st.phase {
+                let line = match next {
+                    Phase::Grasp | Phase::Receive => Some(self.line_to(&tips[a], object)),
+                    Phase::Place => Some(self.line_to(&tips[a], target)),
+                    Phase::Lift => {
+                        let mut up = [tip.x, tip.y, tip.z];
+                        up[2] += self.phase_params.lift_height_m;
+                        Some(self.line_to(&tips[a], up))
+                    }
+                    _ => None,
+                };
+                self.state[a].phase = next;
+                self.state[a].line = line;
+            }
+        }
+        // Decisions.
+        let policy_step = self.cycle.is_multiple_of(self.decimation.max(1) as u64);
+        if policy_step {
+            let inputs = ObservationInputs {
+                arm_q: frame.arm_q,
+                wheels: frame.wheels,
+                grippers: [0, 1].map(|a| PoseObs {
+                    position: {
+                        let v = tips[a].translation.vector;
+                        [v.x, v.y, v.z]
+                    },
+                    rotation: quaternion_of(tips[a].rotation.matrix()),
+                }),
+                objects: [frame.objects[0].obs(), frame.objects[1].obs()],
+                targets: frame.targets,
+                actions: self.actions,
+                holding: [self.state[0].phase.holds(), self.state[1].phase.holds()],
+            };
+            for side in [Side::Left, Side::Right] {
+                let a = side.index();
+                let role = if a == 0 { AgentRole::LeftArm } else { AgentRole::RightArm };
+                let obs = build_observation(role, &inputs);
+                let action = self.arm_policies[a].act(&obs, &mut self.scratch);
+                match action {
+                    Some(inc) => self.state[a].increment = inc,
+                    None => {
+                        faults = faults.union(Faults::POLICY_NON_FINITE);
+                        self.state[a].phase = Phase::Hold;
+                        self.state[a].increment = [0.0; ARM_DOF];
+                    }
+                }
+            }
+            self.actions.left = self.state[0].increment;
+            self.actions.right = self.state[1].increment;
+            if let Some(wheels) = &self.wheel_policy {
+                let obs = build_observation(AgentRole::Wheels, &inputs);
+                // The base drives until both arms hold their handles.
+                let driving =
+                    self.state.iter().all(|s| s.phase == Phase::Approach || s.phase == Phase::Grasp);
+                match wheels.act(&obs, &mut self.scratch) {
+                    Some(w) if driving => self.wheels = w,
+                    Some(_) => self.wheels = [0.0; WHEEL_ACTION_DIM],
+                    None => {
+                        faults = faults.union(Faults::POLICY_NON_FINITE);
+                        self.wheels = [0.0; WHEEL_ACTION_DIM];
+                    }
+                }
+                self.actions.wheels = self.wheels;
+            }
+        }
+        // Proposals.
+        let decision_period = dt * self.decimation.max(1) as f32;
+        let mut qdot_ref = [[0.0f32; ARM_DOF]; 2];
+        for (a, proposal) in qdot_ref.iter_mut().enumerate() {
+            let phase = self.state[a].phase;
+            if phase.uses_policy() {
+                for (v, &inc) in proposal.iter_mut().zip(self.state[a].increment.iter()) {
+                    *v = inc / decision_period;
+                }
+            } else if let Some(line) = self.state[a].line.as_mut()
+                && phase.uses_ik()
+            {
+                if !line.finished() {
+                    line.done += 1;
+                }
+                let s = line.done as f32 / line.cycles as f32;
+                let goal = marc_ik::path::interpolate_pose(&line.start, &line.goal, s);
+                match self.arms[a].solve_nearest(&goal, ToolFrame::Fingertips, &frame.arm_q[a]) {
+                    Ok(sol) if sol.within_limits => {
+                        for ((v, &qd), &q) in proposal.iter_mut().zip(sol.q.iter()).zip(frame.arm_q[a].iter())
+                        {
+                            *v = (qd - q) / dt;
+                        }
+                    }
+                    _ => {
+                        faults = faults.union(Faults::IK_FAILED);
+                        self.state[a].phase = Phase::Hold;
+                    }
+                }
+            }
+        }
+        // Grippers.
+        for st in self.state.iter_mut() {
+            let line_done = st.line.is_some_and(|l| l.finished());
+            let closed =
+                if st.phase == Phase::Hold { st.gripper_closed } else { gripper_closed(st.phase, line_done) };
+            if closed != st.gripper_closed {
+                st.gripper_closed = closed;
+                st.gripper_cycles = 0;
+            } else {
+                st.gripper_cycles = st.gripper_cycles.saturating_add(1);
+            }
+        }
+        // Safety filter.
+        let mut obstacles = [Obstacle {
+            shape: Shape::Capsule(Capsule { a: Vector3::zeros(), b: Vector3::zeros(), radius: 0.0 }),
+            collides_with_held: true,
+        }; FRAME_OBSTACLES];
+        let count = (frame.obstacle_count as usize).min(FRAME_OBSTACLES);
+        for (slot, b) in obstacles.iter_mut().zip(frame.obstacles.iter()).take(count) {
+            *slot = Obstacle { shape: obstacle_shape(b), collides_with_held: true };
+        }
+        let held = [Side::Left, Side::Right].map(|side| {
+            let a = side.index();
+            let st = &self.state[a];
+            // Near a surface on purpose (placing, releasing) the object may touch it.
+            if st.phase.holds() && st.phase != Phase::Place {
+                let tip_in_l7 = link7[a].inverse() * tips[a];
+                held_capsule(self.task, side, &tip_in_l7)
+            } else {
+                None
+            }
+        });
+        let input = FilterInput {
+            q: frame.arm_q,
+            qdot_ref,
+            qdot_prev: self.last_command.arm_qdot,
+            base_ref: None,
+            base_prev: [0.0; 3],
+            obstacles: obstacles.get(..count).unwrap_or(&[]),
+            held,
+        };
+        let out = self.filter.filter(&input);
+        let r = out.report;
+        if r.outcome != FilterOutcome::Solved {
+            faults = faults.union(Faults::FILTER_FALLBACK);
+        }
+        if r.pairs_truncated {
+            faults = faults.union(Faults::PAIRS_TRUNCATED);
+        }
+        let mut command = CommandFrame {
+            sequence: frame.sequence,
+            arm_q_target: frame.arm_q,
+            arm_qdot: out.qdot,
+            wheels: self.wheels,
+            gripper_closed: [self.state[0].gripper_closed, self.state[1].gripper_closed],
+            status: CycleStatus {
+                phases: [self.state[0].phase.code(), self.state[1].phase.code()],
+                policy_step,
+                filter_outcome: outcome_code(r.outcome),
+                active_constraints: r.active_constraints,
+                pairs_in_qp: r.pairs_in_qp,
+                iterations: r.iterations.min(u16::MAX as u32) as u16,
+                smallest_distance_m: r.smallest_distance,
+                intervened: r.intervened,
+                faults,
+            },
+        };
+        for (targets, qdots) in command.arm_q_target.iter_mut().zip(out.qdot.iter()) {
+            for (q, &v) in targets.iter_mut().zip(qdots.iter()) {
+                *q += v * dt;
+            }
+        }
+        self.cycle = self.cycle.wrapping_add(1);
+        self.last_command = command;
+        command
+    }
+
+    /// The hold command: stay where the arms are (or where the last command put them when the
+    /// measurement is unusable), no speed, wheels stopped, grippers as they were.
+    fn hold(&mut self, frame: &SensorFrame, faults: Faults) -> CommandFrame {
+        let measured_ok = frame.arm_q.iter().flatten().all(|x| x.is_finite());
+        let mut command = self.last_command;
+        command.sequence = frame.sequence;
+        if measured_ok {
+            command.arm_q_target = frame.arm_q;
+        }
+        command.arm_qdot = [[0.0; ARM_DOF]; 2];
+        for (k, w) in command.wheels.iter_mut().enumerate() {
+            // Keep the steer angles, stop the wheels.
+            if k >= 4 {
+                *w = 0.0;
+            }
+        }
+        command.status = CycleStatus {
+            phases: [self.state[0].phase.code(), self.state[1].phase.code()],
+            policy_step: false,
+            filter_outcome: 4,
+            active_constraints: 0,
+            pairs_in_qp: 0,
+            iterations: 0,
+            smallest_distance_m: f32::INFINITY,
+            intervened: true,
+            faults,
+        };
+        self.last_command = command;
+        command
+    }
+
+    /// Input validation: every bad thing about the frame, as fault bits.
+    fn validate(&self, frame: &SensorFrame) -> Faults {
+        let mut f = Faults::NONE;
+        let finite =
+            frame
+                .arm_q
+                .iter()
+                .flatten()
+                .chain(frame.arm_qdot.iter().flatten())
+                .chain(frame.wheels.iter())
+                .chain(frame.objects.iter().flat_map(|o| o.position.iter().chain(o.rotation.iter())))
+                .chain(frame.targets.iter().flatten())
+                .chain(frame.obstacles.iter().flat_map(|o| {
+                    o.center.iter().chain(o.half_extents.iter()).chain(core::iter::once(&o.yaw))
+                }))
+                .all(|x| x.is_finite());
+        if !finite {
+            f = f.union(Faults::NON_FINITE_INPUT);
+        }
+        for (arm, q) in self.arms.iter().zip(frame.arm_q.iter()) {
+            let out = q
+                .iter()
+                .zip(arm.lower_limits().iter().zip(arm.upper_limits().iter()))
+                .any(|(&x, (&lo, &hi))| x < lo - JOINT_RANGE_SLACK_RAD || x > hi + JOINT_RANGE_SLACK_RAD);
+            if out {
+                f = f.union(Faults::JOINT_OUT_OF_RANGE);
+            }
+        }
+        let count = frame.obstacle_count as usize;
+        if count > FRAME_OBSTACLES
+            || frame.obstacles.iter().take(count).any(|o| o.half_extents.iter().any(|&h| !(h >= 0.0)))
+        {
+            f = f.union(Faults::BAD_OBSTACLE);
+        }
+        if let Some(prev) = &self.previous {
+            if frame.sequence <= prev.sequence {
+                f = f.union(Faults::SEQUENCE_NOT_INCREASING);
+            }
+            if frame.timestamp_us <= prev.timestamp_us {
+                f = f.union(Faults::STALE_TIMESTAMP);
+            } else {
+                let gap_us = frame.timestamp_us - prev.timestamp_us;
+                let period_us = (self.dt * 1e6) as u64;
+                if gap_us > MAX_FRAME_GAP_PERIODS.saturating_mul(period_us.max(1)) {
+                    f = f.union(Faults::TIMESTAMP_JUMP);
+                } else {
+                    let allowed = MAX_OBJECT_SPEED_M_S * gap_us as f32 * 1e-6 + OBJECT_JUMP_SLACK_M;
+                    let jumped = frame
+                        .objects
+                        .iter()
+                        .zip(prev.objects.iter())
+                        .any(|(o, p)| !(distance(&o.position, p) <= allowed));
+                    if jumped && finite {
+                        f = f.union(Faults::OBJECT_JUMP);
+                    }
+                }
+            }
+        }
+        f
+    }
+
+    /// The object this arm grasps and the target it takes it to (see the table in
+    /// [`crate::task::observation`]).
+    fn object_and_target(&self, side: Side, frame: &SensorFrame) -> ([f32; 3], [f32; 3]) {
+        let o = |k: usize| frame.objects.get(k).map_or([0.0; 3], |p| p.position);
+        let t = |k: usize| frame.targets.get(k).copied().unwrap_or([0.0; 3]);
+        match (self.task, side) {
+            (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Left) => (o(0), t(0)),
+            (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Right) => (o(1), t(1)),
+            (TaskId::BoltHandover, Side::Left) => (o(0), t(0)),
+            (TaskId::BoltHandover, Side::Right) => (o(0), t(1)),
+            // The handles are the grasp points; the lift goes straight up.
+            (TaskId::BoxTransport, Side::Left) => (t(0), t(0)),
+            (TaskId::BoxTransport, Side::Right) => (t(1), t(1)),
+        }
+    }
+
+    fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {
+        let goal = pose(*from.rotation.matrix(), Vector3::new(to[0], to[1], to[2]));
+        IkLine::new(*from, goal, self.phase_params.ik_speed_m_s, self.dt)
+    }
+}
+
+fn obstacle_shape(b: &ObstacleBox) -> Shape<f32> {
+    Shape::Cuboid(Cuboid {
+        pose: pose(marc_ik::pose::rot_z(b.yaw), Vector3::new(b.center[0], b.center[1], b.center[2])),
+        half_extents: Vector3::new(b.half_extents[0], b.half_extents[1], b.half_extents[2]),
+    })
+}
+
+fn outcome_code(o: FilterOutcome) -> u8 {
+    match o {
+        FilterOutcome::Solved => 0,
+        FilterOutcome::MaxIterations => 1,
+        FilterOutcome::Infeasible => 2,
+        FilterOutcome::NonFiniteInput => 3,
+    }
+}

@@ -1,0 +1,256 @@
+//! `Controller::step`: input validation and its fault codes, decimation, the IK hand-over in
+//! closed loop, the golden determinism hash over 10,000 cycles, and garbage frames.
+
+use marc_controller::frames::{FRAME_OBSTACLES, Faults, SensorFrame};
+use marc_controller::phase::{Phase, Side};
+use marc_controller::selftest;
+use marc_controller::task::TaskId;
+use marc_controller::{CommandFrame, Controller};
+use marc_ik::{ArmModel, LEFT_ARM, ToolFrame};
+use proptest::prelude::*;
+
+mod support {
+    pub mod bundle_fixture;
+    #[path = "../../../tests/support/seeded_rng.rs"]
+    pub mod seeded_rng;
+}
+use support::bundle_fixture::OwnedBundle;
+
+/// The committed bundles the golden hashes (and the firmware example) use.
+const GOLDEN_TWO_ARM: &[u8] = include_bytes!("data/golden-bolt-pick-place.bundle");
+const GOLDEN_BOX: &[u8] = include_bytes!("data/golden-box-transport.bundle");
+const GOLDEN_SEEDS: [(TaskId, u64); 2] =
+    [(TaskId::BoltPickPlace, 0x601D_0001), (TaskId::BoxTransport, 0x601D_0004)];
+
+fn left() -> ArmModel<f32> {
+    ArmModel::new(&LEFT_ARM).expect("arm")
+}
+
+fn controller(bytes: &[u8]) -> Controller<'_> {
+    Controller::from_bytes(bytes).expect("bundle")
+}
+
+#[test]
+fn committed_golden_bundles_are_the_seeded_fixtures() {
+    // The files are reproducible from their seeds (regenerate: MARC_WRITE_GOLDEN=1).
+    for ((task, seed), committed) in GOLDEN_SEEDS.into_iter().zip([GOLDEN_TWO_ARM, GOLDEN_BOX]) {
+        let bytes = OwnedBundle::seeded(task, seed).to_bytes();
+        if std::env::var_os("MARC_WRITE_GOLDEN").is_some() {
+            let path = format!("{}/tests/data/golden-{}.bundle", env!("CARGO_MANIFEST_DIR"), task.name());
+            std::fs::write(&path, &bytes).expect("write");
+        }
+        assert!(bytes == committed, "{task}: the committed bundle differs from its seeded fixture");
+    }
+}
+
+#[test]
+fn clean_stream_has_no_faults_and_policies_run_every_decimation() {
+    for bytes in [GOLDEN_TWO_ARM, GOLDEN_BOX] {
+        let mut c = controller(bytes);
+        let mut frame = selftest::first_frame(c.task(), &left());
+        for k in 0..300u32 {
+            let cmd = c.step(&frame);
+            assert_eq!(cmd.status.faults, Faults::NONE, "cycle {k}: {:?}", cmd.status);
+            assert_eq!(cmd.status.policy_step, k % 10 == 0, "cycle {k}");
+            assert_eq!(cmd.sequence, frame.sequence);
+            assert!(
+                cmd.arm_q_target.iter().flatten().chain(cmd.arm_qdot.iter().flatten()).all(|x| x.is_finite())
+            );
+            let arm = left();
+            for (q, (lo, hi)) in
+                cmd.arm_q_target[0].iter().zip(arm.lower_limits().iter().zip(arm.upper_limits()))
+            {
+                assert!(q >= lo && q <= hi, "cycle {k}: joint target {q} outside [{lo}, {hi}]");
+            }
+            frame.arm_q = cmd.arm_q_target;
+            frame.sequence += 1;
+            frame.timestamp_us += 10_000;
+        }
+    }
+}
+
+/// One good frame, then `bad`: the answer is the hold command with exactly `fault`.
+fn assert_hold(edit: impl Fn(&mut SensorFrame, &SensorFrame), fault: Faults) {
+    let mut c = controller(GOLDEN_TWO_ARM);
+    let first = selftest::first_frame(c.task(), &left());
+    let good = c.step(&first);
+    assert!(good.status.faults.is_empty());
+    let mut next = first;
+    next.arm_q = good.arm_q_target;
+    next.sequence += 1;
+    next.timestamp_us += 10_000;
+    let mut bad = next;
+    edit(&mut bad, &first);
+    let cmd = c.step(&bad);
+    assert_eq!(cmd.status.faults, fault, "{:?}", cmd.status);
+    assert_eq!(cmd.arm_qdot, [[0.0; 7]; 2], "hold commands no motion");
+    assert_eq!(cmd.status.filter_outcome, 4);
+    assert!(cmd.arm_q_target.iter().flatten().all(|x| x.is_finite()), "never a NaN target");
+    // The next good frame is accepted again (input faults do not latch).
+    let mut after = next;
+    after.sequence += 2;
+    after.timestamp_us += 10_000;
+    let cmd = c.step(&after);
+    assert_eq!(cmd.status.faults, Faults::NONE, "after {fault:?}: {:?}", cmd.status);
+}
+
+#[test]
+fn bad_frames_give_the_hold_command_and_their_fault() {
+    assert_hold(|f, _| f.arm_q[0][2] = f32::NAN, Faults::NON_FINITE_INPUT);
+    assert_hold(|f, _| f.objects[1].rotation[0] = f32::INFINITY, Faults::NON_FINITE_INPUT);
+    assert_hold(|f, _| f.targets[0][0] = f32::NAN, Faults::NON_FINITE_INPUT);
+    assert_hold(|f, _| f.arm_q[1][1] = 2.2, Faults::JOINT_OUT_OF_RANGE);
+    assert_hold(|f, p| f.sequence = p.sequence, Faults::SEQUENCE_NOT_INCREASING);
+    assert_hold(|f, p| f.timestamp_us = p.timestamp_us, Faults::STALE_TIMESTAMP);
+    assert_hold(|f, p| f.timestamp_us = p.timestamp_us + 40_000, Faults::TIMESTAMP_JUMP);
+    assert_hold(|f, _| f.objects[0].position[0] += 0.5, Faults::OBJECT_JUMP);
+    assert_hold(|f, _| f.obstacle_count = FRAME_OBSTACLES as u8 + 1, Faults::BAD_OBSTACLE);
+    assert_hold(|f, _| f.obstacles[0].half_extents[1] = -0.1, Faults::BAD_OBSTACLE);
+    // Several at once are all reported.
+    assert_hold(
+        |f, p| {
+            f.sequence = p.sequence;
+            f.arm_q[0][0] = f32::NAN;
+        },
+        Faults::SEQUENCE_NOT_INCREASING.union(Faults::NON_FINITE_INPUT),
+    );
+}
+
+#[test]
+fn the_ik_phase_brings_the_fingertips_to_the_object_then_closes() {
+    let arm = left();
+    let mut c = controller(GOLDEN_TWO_ARM);
+    let mut frame = selftest::first_frame(c.task(), &arm);
+    let bolt = frame.objects[0].position;
+    let mut cmd: CommandFrame = c.step(&frame);
+    assert_eq!(c.phase(Side::Left), Phase::Grasp, "5 cm ahead on the axis: IK takes over");
+    let mut closed_at = None;
+    for k in 1..400u32 {
+        frame.arm_q = cmd.arm_q_target;
+        frame.sequence += 1;
+        frame.timestamp_us += 10_000;
+        cmd = c.step(&frame);
+        assert!(cmd.status.faults.is_empty(), "cycle {k}: {:?}", cmd.status);
+        if cmd.gripper_closed[0] && closed_at.is_none() {
+            closed_at = Some(k);
+            let tip = arm.forward(&cmd.arm_q_target[0], ToolFrame::Fingertips).translation.vector;
+            let d =
+                ((tip.x - bolt[0]).powi(2) + (tip.y - bolt[1]).powi(2) + (tip.z - bolt[2]).powi(2)).sqrt();
+            assert!(d < 0.002, "fingertips {d} m from the bolt when the gripper closes");
+        }
+        if c.phase(Side::Left) == Phase::Transport {
+            let closed = closed_at.expect("closed before transport");
+            // 5 cm at 0.10 m/s = 50 cycles, then 20 cycles of closing.
+            assert!((45..=60).contains(&closed), "closed at cycle {closed}");
+            assert!(k >= closed + 20, "transport after {k} cycles, closing began at {closed}");
+            return;
+        }
+    }
+    panic!("never reached transport: {:?}", c.phase(Side::Left));
+}
+
+/// The committed hashes of 10,000 cycles: if the controller's arithmetic changes, these change
+/// (and must be re-committed deliberately). The firmware example computes the same on the
+/// Cortex-M4F.
+const GOLDEN_HASHES: [u64; 2] = [0xc6d8_80d0_0ac0_cb4c, 0x0c86_8c63_3012_6716];
+
+#[test]
+fn golden_10k_cycle_hash() {
+    let arm = left();
+    let mut hashes = [0u64; 2];
+    for (h, bytes) in hashes.iter_mut().zip([GOLDEN_TWO_ARM, GOLDEN_BOX]) {
+        let mut c = controller(bytes);
+        // What the run exercised (so the hash covers the paths that matter).
+        let (mut faulted, mut phases, mut interventions, mut decisions) = (Vec::new(), [0u32; 11], 0, 0);
+        *h = selftest::run_observed(&mut c, &arm, 10_000, 10_000, |k, cmd| {
+            if cmd.status.faults.forces_hold() {
+                faulted.push(k);
+            }
+            phases[cmd.status.phases[0] as usize] += 1;
+            interventions += cmd.status.intervened as u32;
+            decisions += cmd.status.policy_step as u32;
+        });
+        assert_eq!(
+            faulted,
+            vec![selftest::NAN_CYCLE, selftest::REPEAT_CYCLE],
+            "the two bad frames, no other"
+        );
+        println!(
+            "left-arm cycles per phase {phases:?}, {interventions} filter interventions, {decisions} decisions"
+        );
+        let after_grasp = if c.task() == TaskId::BoxTransport { Phase::AwaitLift } else { Phase::Transport };
+        assert!(phases[Phase::Grasp.code() as usize] > 0 && phases[after_grasp.code() as usize] > 0);
+        assert!(interventions > 0 && decisions >= 999);
+        // Reset gives the same run again.
+        c.reset();
+        assert_eq!(selftest::run(&mut c, &arm, 10_000, 10_000), *h, "reset is a full reset");
+    }
+    println!("golden hashes: {:#018x} {:#018x}", hashes[0], hashes[1]);
+    assert_eq!(hashes, GOLDEN_HASHES, "golden hashes changed: {:#018x} {:#018x}", hashes[0], hashes[1]);
+}
+
+fn any_f32() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        4 => -3.0f32..3.0,
+        1 => Just(f32::NAN),
+        1 => Just(f32::INFINITY),
+        1 => Just(-1e30f32),
+        1 => any::<f32>(),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
+
+    /// Garbage frames after a good start: never a panic, never a non-finite command; a fault
+    /// whenever the frame had a non-finite number.
+    #[test]
+    fn garbage_frames_never_panic(values in proptest::collection::vec(any_f32(), 80), seq in any::<u32>(), t in any::<u64>(), count in any::<u8>()) {
+        let mut c = controller(GOLDEN_BOX);
+        let first = selftest::first_frame(c.task(), &left());
+        let _ = c.step(&first);
+        let mut f = first;
+        let mut it = values.iter().copied().cycle();
+        for q in f.arm_q.iter_mut().flatten().chain(f.arm_qdot.iter_mut().flatten()).chain(f.wheels.iter_mut()) {
+            *q = it.next().unwrap_or(0.0);
+        }
+        for o in f.objects.iter_mut() {
+            for x in o.position.iter_mut().chain(o.rotation.iter_mut()) {
+                *x = it.next().unwrap_or(0.0);
+            }
+        }
+        for x in f.obstacles.iter_mut().flat_map(|o| o.center.iter_mut().chain(o.half_extents.iter_mut())) {
+            *x = it.next().unwrap_or(0.0);
+        }
+        f.sequence = seq;
+        f.timestamp_us = t;
+        f.obstacle_count = count;
+        let non_finite = f.arm_q.iter().flatten().chain(f.arm_qdot.iter().flatten()).any(|x| !x.is_finite());
+        for _ in 0..3 {
+            let cmd = c.step(&f);
+            prop_assert!(cmd.arm_q_target.iter().flatten().chain(cmd.arm_qdot.iter().flatten()).chain(cmd.wheels.iter()).all(|x| x.is_finite()));
+            if non_finite {
+                prop_assert!(cmd.status.faults.contains(Faults::NON_FINITE_INPUT));
+                prop_assert_eq!(cmd.arm_qdot, [[0.0; 7]; 2]);
+            }
+            f.sequence = f.sequence.wrapping_add(1);
+            f.timestamp_us = f.timestamp_us.wrapping_add(10_000);
+        }
+    }
+}
+
+#[test]
+fn wire_sizes_are_known_at_compile_time() {
+    const { assert!(SensorFrame::MAX_WIRE_SIZE > 0 && CommandFrame::MAX_WIRE_SIZE > 0) };
+    let mut buf = [0u8; SensorFrame::MAX_WIRE_SIZE];
+    let f = selftest::first_frame(TaskId::BoltPickPlace, &left());
+    let used = postcard::to_slice(&f, &mut buf).expect("fits").len();
+    assert!(used <= SensorFrame::MAX_WIRE_SIZE);
+    let back: SensorFrame = postcard::from_bytes(&buf[..used]).expect("decode");
+    assert_eq!(back, f);
+    println!(
+        "sensor frame ≤ {} bytes, command frame ≤ {} bytes",
+        SensorFrame::MAX_WIRE_SIZE,
+        CommandFrame::MAX_WIRE_SIZE
+    );
+}
