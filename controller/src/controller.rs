@@ -278,25 +278,25 @@ impl<'a> Controller<'a> {
         self.previous = Some(Previous {
             sequence: frame.sequence,
             timestamp_us: frame.timestamp_us,
-            objects: [frame.objects[0].position, frame.objects[1].position],
+            objects: frame.objects.map(|o| o.position),
         });
         let mut faults = faults;
         let dt = self.dt;
         // Forward kinematics: fingertip, palm and link-7 poses of both arms.
-        let tips = [0, 1].map(|a| self.arms[a].forward(&frame.arm_q[a], ToolFrame::Fingertips));
-        let palms = [0, 1].map(|a| self.arms[a].forward(&frame.arm_q[a], ToolFrame::Palm));
-        let link7 = [0, 1].map(|a| *self.arms[a].frames(&frame.arm_q[a]).link(Link::L7));
+        let tips = Side::ALL.map(|s| s.of(&self.arms).forward(s.of(&frame.arm_q), ToolFrame::Fingertips));
+        let palms = Side::ALL.map(|s| s.of(&self.arms).forward(s.of(&frame.arm_q), ToolFrame::Palm));
+        let link7 = Side::ALL.map(|s| *s.of(&self.arms).frames(s.of(&frame.arm_q)).link(Link::L7));
         // Phase machine: events from this frame, transitions from the phases as they were.
-        let before = [self.state[0].phase, self.state[1].phase];
-        for side in [Side::Left, Side::Right] {
-            let a = side.index();
+        let before = self.state.map(|s| s.phase);
+        for side in Side::ALL {
             let (object, target) = self.object_and_target(side, frame);
-            let tip = tips[a].translation.vector;
+            let tip_pose = side.of(&tips);
+            let tip = tip_pose.translation.vector;
             let tip_arr = [tip.x, tip.y, tip.z];
-            let palm = palms[a].translation.vector;
+            let palm = side.of(&palms).translation.vector;
             let palm_arr = [palm.x, palm.y, palm.z];
             let p = &self.phase_params;
-            let st = &self.state[a];
+            let st = side.of(&self.state);
             let events = PhaseEvents {
                 ready_for_ik: ready_for_ik(
                     &palm_arr,
@@ -308,23 +308,22 @@ impl<'a> Controller<'a> {
                 near_target: distance(&tip_arr, &target) < p.handover_distance_m,
                 line_done: st.line.is_some_and(|l| l.finished()),
                 gripper_done: st.gripper_cycles >= p.grasp_cycles as u32,
-                partner: before[1 - a],
+                partner: *side.other().of(&before),
                 fault: false,
             };
             let next = next_phase(self.task, side, st.phase, &events);
             if next != st.phase {
                 let line = match next {
-                    Phase::Grasp | Phase::Receive => Some(self.line_to(&tips[a], object)),
-                    Phase::Place => Some(self.line_to(&tips[a], target)),
+                    Phase::Grasp | Phase::Receive => Some(self.line_to(tip_pose, object)),
+                    Phase::Place => Some(self.line_to(tip_pose, target)),
                     Phase::Lift => {
-                        let mut up = [tip.x, tip.y, tip.z];
-                        up[2] += self.phase_params.lift_height_m;
-                        Some(self.line_to(&tips[a], up))
+                        Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
                     }
                     _ => None,
                 };
-                self.state[a].phase = next;
-                self.state[a].line = line;
+                let st = side.of_mut(&mut self.state);
+                st.phase = next;
+                st.line = line;
             }
         }
         // Decisions.
@@ -333,34 +332,35 @@ impl<'a> Controller<'a> {
             let inputs = ObservationInputs {
                 arm_q: frame.arm_q,
                 wheels: frame.wheels,
-                grippers: [0, 1].map(|a| PoseObs {
-                    position: {
-                        let v = tips[a].translation.vector;
-                        [v.x, v.y, v.z]
-                    },
-                    rotation: quaternion_of(tips[a].rotation.matrix()),
+                grippers: tips.map(|t| {
+                    let v = t.translation.vector;
+                    PoseObs { position: [v.x, v.y, v.z], rotation: quaternion_of(t.rotation.matrix()) }
                 }),
-                objects: [frame.objects[0].obs(), frame.objects[1].obs()],
+                objects: frame.objects.map(|o| o.obs()),
                 targets: frame.targets,
                 actions: self.actions,
-                holding: [self.state[0].phase.holds(), self.state[1].phase.holds()],
+                holding: self.state.map(|s| s.phase.holds()),
             };
-            for side in [Side::Left, Side::Right] {
-                let a = side.index();
-                let role = if a == 0 { AgentRole::LeftArm } else { AgentRole::RightArm };
+            for side in Side::ALL {
+                let role = match side {
+                    Side::Left => AgentRole::LeftArm,
+                    Side::Right => AgentRole::RightArm,
+                };
                 let obs = build_observation(role, &inputs);
-                let action = self.arm_policies[a].act(&obs, &mut self.scratch);
+                let action = side.of(&self.arm_policies).act(&obs, &mut self.scratch);
+                let st = side.of_mut(&mut self.state);
                 match action {
-                    Some(inc) => self.state[a].increment = inc,
+                    Some(inc) => st.increment = inc,
                     None => {
                         faults = faults.union(Faults::POLICY_NON_FINITE);
-                        self.state[a].phase = Phase::Hold;
-                        self.state[a].increment = [0.0; ARM_DOF];
+                        st.phase = Phase::Hold;
+                        st.increment = [0.0; ARM_DOF];
                     }
                 }
             }
-            self.actions.left = self.state[0].increment;
-            self.actions.right = self.state[1].increment;
+            let [left, right] = &self.state;
+            self.actions.left = left.increment;
+            self.actions.right = right.increment;
             if let Some(wheels) = &self.wheel_policy {
                 let obs = build_observation(AgentRole::Wheels, &inputs);
                 // The base drives until both arms hold their handles.
@@ -380,13 +380,16 @@ impl<'a> Controller<'a> {
         // Proposals.
         let decision_period = dt * self.decimation.max(1) as f32;
         let mut qdot_ref = [[0.0f32; ARM_DOF]; 2];
-        for (a, proposal) in qdot_ref.iter_mut().enumerate() {
-            let phase = self.state[a].phase;
+        for side in Side::ALL {
+            let proposal = side.of_mut(&mut qdot_ref);
+            let q_now = side.of(&frame.arm_q);
+            let st = side.of_mut(&mut self.state);
+            let phase = st.phase;
             if phase.uses_policy() {
-                for (v, &inc) in proposal.iter_mut().zip(self.state[a].increment.iter()) {
+                for (v, &inc) in proposal.iter_mut().zip(st.increment.iter()) {
                     *v = inc / decision_period;
                 }
-            } else if let Some(line) = self.state[a].line.as_mut()
+            } else if let Some(line) = st.line.as_mut()
                 && phase.uses_ik()
             {
                 if !line.finished() {
@@ -394,16 +397,15 @@ impl<'a> Controller<'a> {
                 }
                 let s = line.done as f32 / line.cycles as f32;
                 let goal = marc_ik::path::interpolate_pose(&line.start, &line.goal, s);
-                match self.arms[a].solve_nearest(&goal, ToolFrame::Fingertips, &frame.arm_q[a]) {
+                match side.of(&self.arms).solve_nearest(&goal, ToolFrame::Fingertips, q_now) {
                     Ok(sol) if sol.within_limits => {
-                        for ((v, &qd), &q) in proposal.iter_mut().zip(sol.q.iter()).zip(frame.arm_q[a].iter())
-                        {
+                        for ((v, &qd), &q) in proposal.iter_mut().zip(sol.q.iter()).zip(q_now.iter()) {
                             *v = (qd - q) / dt;
                         }
                     }
                     _ => {
                         faults = faults.union(Faults::IK_FAILED);
-                        self.state[a].phase = Phase::Hold;
+                        st.phase = Phase::Hold;
                     }
                 }
             }
@@ -429,12 +431,11 @@ impl<'a> Controller<'a> {
         for (slot, b) in obstacles.iter_mut().zip(frame.obstacles.iter()).take(count) {
             *slot = Obstacle { shape: obstacle_shape(b), collides_with_held: true };
         }
-        let held = [Side::Left, Side::Right].map(|side| {
-            let a = side.index();
-            let st = &self.state[a];
+        let held = Side::ALL.map(|side| {
+            let st = side.of(&self.state);
             // Near a surface on purpose (placing, releasing) the object may touch it.
             if st.phase.holds() && st.phase != Phase::Place {
-                let tip_in_l7 = link7[a].inverse() * tips[a];
+                let tip_in_l7 = side.of(&link7).inverse() * side.of(&tips);
                 held_capsule(self.task, side, &tip_in_l7)
             } else {
                 None
@@ -462,9 +463,9 @@ impl<'a> Controller<'a> {
             arm_q_target: frame.arm_q,
             arm_qdot: out.qdot,
             wheels: self.wheels,
-            gripper_closed: [self.state[0].gripper_closed, self.state[1].gripper_closed],
+            gripper_closed: self.state.map(|s| s.gripper_closed),
             status: CycleStatus {
-                phases: [self.state[0].phase.code(), self.state[1].phase.code()],
+                phases: self.state.map(|s| s.phase.code()),
                 policy_step,
                 filter_outcome: outcome_code(r.outcome),
                 active_constraints: r.active_constraints,
@@ -502,7 +503,7 @@ impl<'a> Controller<'a> {
             }
         }
         command.status = CycleStatus {
-            phases: [self.state[0].phase.code(), self.state[1].phase.code()],
+            phases: self.state.map(|s| s.phase.code()),
             policy_step: false,
             filter_outcome: 4,
             active_constraints: 0,
@@ -594,15 +595,17 @@ impl<'a> Controller<'a> {
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {
-        let goal = pose(*from.rotation.matrix(), Vector3::new(to[0], to[1], to[2]));
+        let [x, y, z] = to;
+        let goal = pose(*from.rotation.matrix(), Vector3::new(x, y, z));
         IkLine::new(*from, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
 }
 
 fn obstacle_shape(b: &ObstacleBox) -> Shape<f32> {
+    let ([cx, cy, cz], [hx, hy, hz]) = (b.center, b.half_extents);
     Shape::Cuboid(Cuboid {
-        pose: pose(marc_ik::pose::rot_z(b.yaw), Vector3::new(b.center[0], b.center[1], b.center[2])),
-        half_extents: Vector3::new(b.half_extents[0], b.half_extents[1], b.half_extents[2]),
+        pose: pose(marc_ik::pose::rot_z(b.yaw), Vector3::new(cx, cy, cz)),
+        half_extents: Vector3::new(hx, hy, hz),
     })
 }
 

@@ -28,6 +28,35 @@ pub enum Side {
 }
 
 impl Side {
+    /// Both arms, left first.
+    pub const ALL: [Side; 2] = [Side::Left, Side::Right];
+
+    /// The other arm.
+    pub const fn other(self) -> Side {
+        match self {
+            Side::Left => Side::Right,
+            Side::Right => Side::Left,
+        }
+    }
+
+    /// This arm's entry of a `[left, right]` pair (no runtime index, so no bounds check).
+    pub fn of<T>(self, pair: &[T; 2]) -> &T {
+        let [left, right] = pair;
+        match self {
+            Side::Left => left,
+            Side::Right => right,
+        }
+    }
+
+    /// This arm's entry of a `[left, right]` pair, mutably.
+    pub fn of_mut<T>(self, pair: &mut [T; 2]) -> &mut T {
+        let [left, right] = pair;
+        match self {
+            Side::Left => left,
+            Side::Right => right,
+        }
+    }
+
     /// 0 for left, 1 for right (array index).
     pub const fn index(self) -> usize {
         match self {

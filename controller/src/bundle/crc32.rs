@@ -3,6 +3,8 @@
 
 const POLYNOMIAL: u32 = 0xEDB8_8320;
 
+// Evaluated at compile time; `i < 256` by the loop condition.
+#[allow(clippy::indexing_slicing)]
 const TABLE: [u32; 256] = {
     let mut table = [0u32; 256];
     let mut i = 0;

@@ -34,6 +34,9 @@ pub const SCHEMA_HASH: u32 = fnv1a32(SCHEMA.as_bytes());
 
 /// FNV-1a, 32 bit: a small, well-known hash for identifying layouts and models (not for
 /// integrity: that is the CRC's job).
+// `const fn` cannot use iterators: every index is below its array's `len()` by the loop
+// condition, and the shipped hashes are evaluated at compile time (an error there, not a panic).
+#[allow(clippy::indexing_slicing)]
 pub const fn fnv1a32(bytes: &[u8]) -> u32 {
     let mut h = 0x811C_9DC5u32;
     let mut i = 0;
@@ -45,6 +48,9 @@ pub const fn fnv1a32(bytes: &[u8]) -> u32 {
     h
 }
 
+// `const fn` cannot use iterators: every index is below its array's `len()` by the loop
+// condition, and the shipped hashes are evaluated at compile time (an error there, not a panic).
+#[allow(clippy::indexing_slicing)]
 const fn fnv1a32_f64s(mut h: u32, values: &[f64]) -> u32 {
     let mut i = 0;
     while i < values.len() {
@@ -65,6 +71,9 @@ const fn hash_frame(h: u32, f: &FrameSpec) -> u32 {
     fnv1a32_f64s(h, &f.rpy)
 }
 
+// `const fn` cannot use iterators: every index is below its array's `len()` by the loop
+// condition, and the shipped hashes are evaluated at compile time (an error there, not a panic).
+#[allow(clippy::indexing_slicing)]
 const fn hash_arm(mut h: u32, arm: &ArmSpec) -> u32 {
     h = hash_frame(h, &arm.mount);
     let mut j = 0;
@@ -80,6 +89,9 @@ const fn hash_arm(mut h: u32, arm: &ArmSpec) -> u32 {
     hash_frame(h, &arm.fingertips)
 }
 
+// `const fn` cannot use iterators: every index is below its array's `len()` by the loop
+// condition, and the shipped hashes are evaluated at compile time (an error there, not a panic).
+#[allow(clippy::indexing_slicing)]
 const fn hash_collision(mut h: u32, c: &CollisionModelSpec) -> u32 {
     let mut b = 0;
     while b < c.arm_bodies.len() {

@@ -215,7 +215,8 @@ fn validate_agent(
             return Err(BundleError::TensorLength { agent, tensor, expected: 4 * count, found: bytes.len() });
         }
         for (index, chunk) in bytes.chunks_exact(4).enumerate() {
-            let value = f32::from_le_bytes([chunk[0], chunk[1], chunk[2], chunk[3]]);
+            // `chunks_exact(4)` yields 4-byte chunks only; NaN would be refused below anyway.
+            let value = <[u8; 4]>::try_from(chunk).map_or(f32::NAN, f32::from_le_bytes);
             let ok = match tensor {
                 Tensor::Params | Tensor::ObsMean => value.is_finite(),
                 Tensor::ObsStd => value.is_finite() && value > 0.0,

@@ -514,14 +514,13 @@ impl<T: Real> SafetyFilter<T> {
         self.problem.clear(n);
         let dt = c.dt;
         // Bounds and weights.
-        for arm in 0..ARMS {
-            let model = &self.arms[arm];
+        for (arm, model) in self.arms.iter().enumerate() {
             for j in 0..ARM_DOF {
                 let i = arm * ARM_DOF + j;
-                let q = input.q[arm][j];
-                let v = model.speed_limits()[j];
-                let mut lo = (model.lower_limits()[j] + c.joint_margin - q) / dt;
-                let mut hi = (model.upper_limits()[j] - c.joint_margin - q) / dt;
+                let q = at2(&input.q, arm, j);
+                let v = at(model.speed_limits(), j);
+                let mut lo = (at(model.lower_limits(), j) + c.joint_margin - q) / dt;
+                let mut hi = (at(model.upper_limits(), j) - c.joint_margin - q) / dt;
                 // Already inside the margin: only forbid going further in.
                 if lo > T::zero() {
                     lo = T::zero();
@@ -531,42 +530,43 @@ impl<T: Real> SafetyFilter<T> {
                 }
                 lo = max(lo, -v);
                 hi = min(hi, v);
-                let a = c.joint_acceleration[j];
+                let a = at(&c.joint_acceleration, j);
                 if real::is_finite(a) {
-                    let prev = input.qdot_prev[arm][j];
+                    let prev = at2(&input.qdot_prev, arm, j);
                     lo = max(lo, prev - a * dt);
                     hi = min(hi, prev + a * dt);
                 }
-                self.problem.lower[i] = lo;
-                self.problem.upper[i] = hi;
-                self.problem.weight[i] = c.joint_weight[j];
-                self.problem.reference[i] = input.qdot_ref[arm][j];
+                set(&mut self.problem.lower, i, lo);
+                set(&mut self.problem.upper, i, hi);
+                set(&mut self.problem.weight, i, at(&c.joint_weight, j));
+                set(&mut self.problem.reference, i, at2(&input.qdot_ref, arm, j));
             }
         }
         if let Some(base_ref) = input.base_ref {
             for k in 0..BASE_VARS {
                 let i = ARM_VARS + k;
-                let v = c.base_speed[k];
+                let v = at(&c.base_speed, k);
                 let (mut lo, mut hi) = (-v, v);
-                let a = c.base_acceleration[k];
+                let a = at(&c.base_acceleration, k);
                 if real::is_finite(a) {
-                    lo = max(lo, input.base_prev[k] - a * dt);
-                    hi = min(hi, input.base_prev[k] + a * dt);
+                    lo = max(lo, at(&input.base_prev, k) - a * dt);
+                    hi = min(hi, at(&input.base_prev, k) + a * dt);
                 }
-                self.problem.lower[i] = lo;
-                self.problem.upper[i] = hi;
-                self.problem.weight[i] = c.base_weight[k];
-                self.problem.reference[i] = base_ref[k];
+                set(&mut self.problem.lower, i, lo);
+                set(&mut self.problem.upper, i, hi);
+                set(&mut self.problem.weight, i, at(&c.base_weight, k));
+                set(&mut self.problem.reference, i, at(&base_ref, k));
             }
         }
         // Geometry.
-        let frames = [self.arms[0].frames(&input.q[0]), self.arms[1].frames(&input.q[1])];
+        let [left_model, right_model] = &self.arms;
+        let [left_q, right_q] = &input.q;
+        let frames = [left_model.frames(left_q), right_model.frames(right_q)];
         let arm_shapes = self.arm_shapes(&frames);
-        let held_shapes = [0, 1].map(|arm| {
-            input.held[arm].map(|h| {
-                let f = frames[arm].link(Link::L7);
-                Shape::Capsule(Capsule { a: apply(f, &h.a), b: apply(f, &h.b), radius: h.radius })
-            })
+        let held_shapes: [Option<Shape<T>>; ARMS] = core::array::from_fn(|arm| {
+            let (Some(Some(h)), Some(f)) = (input.held.get(arm), frames.get(arm)) else { return None };
+            let f = f.link(Link::L7);
+            Some(Shape::Capsule(Capsule { a: apply(f, &h.a), b: apply(f, &h.b), radius: h.radius }))
         });
         // How far each body's points can move this cycle within the bounds just set (m): a pair
         // farther apart than d_safe plus both reaches cannot get within d_safe before the next
@@ -574,44 +574,52 @@ impl<T: Real> SafetyFilter<T> {
         // activation distance (which is then only a minimum). A joint moves a point at most its
         // speed bound times the point's distance from the joint origin, and that distance is
         // bounded by constants of the arm (`lever_bounds`), so this costs no square roots.
-        let speed_bound: [[T; ARM_DOF]; ARMS] = core::array::from_fn(|arm| {
-            core::array::from_fn(|j| {
-                let i = arm * ARM_DOF + j;
-                max(real::abs(self.problem.lower[i]), real::abs(self.problem.upper[i]))
-            })
-        });
+        let (lower, upper) = (&self.problem.lower, &self.problem.upper);
+        let speed_of = |i: usize| max(real::abs(at(lower, i)), real::abs(at(upper, i)));
+        let speed_bound: [[T; ARM_DOF]; ARMS] =
+            core::array::from_fn(|arm| core::array::from_fn(|j| speed_of(arm * ARM_DOF + j)));
         let sweep = |arm: usize, levers: &[T; ARM_DOF], joints: usize, extra: T| -> T {
             let mut speed = T::zero();
-            for ((&v, &lever), _) in speed_bound[arm].iter().zip(levers.iter()).zip(0..joints) {
+            let speeds = speed_bound.get(arm).map_or(&[][..], |s| &s[..]);
+            for ((&v, &lever), _) in speeds.iter().zip(levers.iter()).zip(0..joints) {
                 speed += v * (lever + extra);
             }
             speed * dt
         };
         // The base twist moves every robot body relative to the obstacles.
-        let base_speed = |k: usize| {
-            max(real::abs(self.problem.lower[ARM_VARS + k]), real::abs(self.problem.upper[ARM_VARS + k]))
-        };
+        let base_speed = |k: usize| speed_of(ARM_VARS + k);
         let base_reach = |extent: T| -> T { (base_speed(0) + base_speed(1) + base_speed(2) * extent) * dt };
         // Every body once, with its bounding sphere (computed once per cycle, not per pair).
-        let arm_bodies: [[Candidate<'_, T>; ARM_BODIES]; ARMS] = core::array::from_fn(|arm| {
-            core::array::from_fn(|b| {
-                let shape = &arm_shapes[arm][b];
-                let mut c = Candidate::new(Body::Arm { arm: arm as u8, body: b as u8 }, shape);
-                let levers = self.lever_bounds.get(arm).and_then(|l| l.get(b));
-                c.reach = levers.map_or(T::zero(), |l| sweep(arm, l, body_link(b).index(), T::zero()));
+        let mut arm_index = 0usize;
+        let arm_bodies: [[Candidate<'_, T>; ARM_BODIES]; ARMS] = arm_shapes.each_ref().map(|shapes| {
+            let arm = arm_index;
+            arm_index += 1;
+            let mut b = 0usize;
+            shapes.each_ref().map(|shape| {
+                let body = b;
+                b += 1;
+                let mut c = Candidate::new(Body::Arm { arm: arm as u8, body: body as u8 }, shape);
+                let levers = self.lever_bounds.get(arm).and_then(|l| l.get(body));
+                c.reach = levers.map_or(T::zero(), |l| sweep(arm, l, body_link(body).index(), T::zero()));
                 if with_base {
                     c.reach += base_reach(c.planar_extent());
                 }
                 c
             })
         });
-        let statics: [Candidate<'_, T>; STATIC_BODIES] = core::array::from_fn(|s| Candidate {
-            body: Body::Static(s as u8),
-            shape: &self.statics[s].0,
-            sphere: self.static_spheres[s],
-            reach: if with_base { base_reach(self.static_extents[s]) } else { T::zero() },
+        let mut s_index = 0usize;
+        let statics: [Candidate<'_, T>; STATIC_BODIES] = self.statics.each_ref().map(|(shape, _)| {
+            let s = s_index;
+            s_index += 1;
+            let extent = self.static_extents.get(s).copied().unwrap_or(T::zero());
+            Candidate {
+                body: Body::Static(s as u8),
+                shape,
+                sphere: self.static_spheres.get(s).copied().flatten(),
+                reach: if with_base { base_reach(extent) } else { T::zero() },
+            }
         });
-        let owners: [StaticOwner; STATIC_BODIES] = core::array::from_fn(|s| self.statics[s].1);
+        let owners: [StaticOwner; STATIC_BODIES] = self.statics.map(|(_, owner)| owner);
         let obstacle_list = input.obstacles.get(..input.obstacles.len().min(MAX_OBSTACLES)).unwrap_or(&[]);
         let mut obstacles: [Option<(Candidate<'_, T>, bool)>; MAX_OBSTACLES] = [None; MAX_OBSTACLES];
         for (o, (slot, obstacle)) in obstacles.iter_mut().zip(obstacle_list.iter()).enumerate() {
@@ -619,28 +627,34 @@ impl<T: Real> SafetyFilter<T> {
                 Some((Candidate::new(Body::Obstacle(o as u8), &obstacle.shape), obstacle.collides_with_held));
         }
         let held_bodies: [Option<Candidate<'_, T>>; ARMS] = core::array::from_fn(|arm| {
-            let (Some(shape), Some(local)) = (&held_shapes[arm], &input.held[arm]) else { return None };
+            let (Some(Some(shape)), Some(Some(local)), Some(chain)) =
+                (held_shapes.get(arm), input.held.get(arm), self.chain_to_link7.get(arm))
+            else {
+                return None;
+            };
             let mut c = Candidate::new(Body::Held(arm as u8), shape);
             // In link 7's frame: the object's farthest point from the frame origin.
             let extent = max(real::sqrt(local.a.norm_squared()), real::sqrt(local.b.norm_squared()))
                 + real::abs(local.radius);
-            c.reach = sweep(arm, &self.chain_to_link7[arm], ARM_DOF, extent);
+            c.reach = sweep(arm, chain, ARM_DOF, extent);
             if with_base {
                 c.reach += base_reach(c.planar_extent());
             }
             Some(c)
         });
         let mut collect = Collector::new(c.activation_distance, c.safety_distance, &mut self.pairs);
+        let [left_bodies, right_bodies] = &arm_bodies;
         // Left × right.
-        for a in &arm_bodies[0] {
-            for b in &arm_bodies[1] {
+        for a in left_bodies {
+            for b in right_bodies {
                 collect.test(a, b);
             }
         }
-        for arm in 0..ARMS {
-            for (a, body) in arm_bodies[arm].iter().enumerate() {
-                for (s, st) in statics.iter().enumerate() {
-                    if !is_mount_neighbour(arm, a, owners[s]) {
+        for ((arm, bodies), held) in arm_bodies.iter().enumerate().zip(held_bodies.iter()) {
+            let others = if arm == 0 { right_bodies } else { left_bodies };
+            for (a, body) in bodies.iter().enumerate() {
+                for (st, &owner) in statics.iter().zip(owners.iter()) {
+                    if !is_mount_neighbour(arm, a, owner) {
                         collect.test(body, st);
                     }
                 }
@@ -648,12 +662,12 @@ impl<T: Real> SafetyFilter<T> {
                     collect.test(body, ob);
                 }
             }
-            if let Some(h) = &held_bodies[arm] {
-                for b in &arm_bodies[1 - arm] {
+            if let Some(h) = held {
+                for b in others {
                     collect.test(h, b);
                 }
                 // Own arm: links 1-5 (link 6, 7 and the gripper hold it).
-                for b in arm_bodies[arm].iter().take(5) {
+                for b in bodies.iter().take(5) {
                     collect.test(h, b);
                 }
                 for st in &statics {
@@ -666,7 +680,7 @@ impl<T: Real> SafetyFilter<T> {
                 }
             }
         }
-        if let (Some(h0), Some(h1)) = (&held_bodies[0], &held_bodies[1]) {
+        if let [Some(h0), Some(h1)] = &held_bodies {
             collect.test(h0, h1);
         }
         let (count, truncated, smallest) = (collect.count, collect.truncated, collect.smallest);
@@ -674,15 +688,15 @@ impl<T: Real> SafetyFilter<T> {
         // Barrier rows. Per joint its axis `a` and origin `o`, looked up once.
         let screws: [[(Vector3<T>, Vector3<T>); ARM_DOF]; ARMS] = core::array::from_fn(|arm| {
             core::array::from_fn(|j| {
-                let f = &frames[arm];
-                match (f.joint_axis(j + 1), f.joint_position(j + 1)) {
+                let f = frames.get(arm);
+                match (f.and_then(|f| f.joint_axis(j + 1)), f.and_then(|f| f.joint_position(j + 1))) {
                     (Some(a), Some(o)) => (a, o),
                     _ => (Vector3::zeros(), Vector3::zeros()),
                 }
             })
         });
-        for k in 0..self.pair_count {
-            let Some(p) = self.pairs[k] else { continue };
+        for (k, pair) in self.pairs.iter().enumerate().take(self.pair_count) {
+            let Some(p) = *pair else { continue };
             let mut row = [T::zero(); MAX_VARS];
             // The base twist moves every robot body and no obstacle: it only enters the rows of
             // robot-obstacle pairs (between two robot bodies it cancels).
@@ -705,9 +719,10 @@ impl<T: Real> SafetyFilter<T> {
             // close the gap this cycle (min over the box of a·q̇ ≥ b). Exact presolve: the
             // optimum does not change, the QP gets smaller.
             let mut worst = T::zero();
-            for i in 0..n {
-                let (lo, hi) = (row[i] * self.problem.lower[i], row[i] * self.problem.upper[i]);
-                worst += min(lo, hi);
+            for ((&a, &lower), &upper) in
+                row.iter().zip(self.problem.lower.iter()).zip(self.problem.upper.iter()).take(n)
+            {
+                worst += min(a * lower, a * upper);
             }
             if worst >= rhs {
                 continue;
@@ -721,16 +736,14 @@ impl<T: Real> SafetyFilter<T> {
     }
 
     /// World capsules of every arm body.
-    #[allow(clippy::needless_range_loop)]
     fn arm_shapes(&self, frames: &[LinkFrames<T>; ARMS]) -> [[Shape<T>; ARM_BODIES]; ARMS] {
         let mut out =
             [[Shape::Capsule(Capsule { a: Vector3::zeros(), b: Vector3::zeros(), radius: T::zero() });
                 ARM_BODIES]; ARMS];
-        for arm in 0..ARMS {
-            for b in 0..ARM_BODIES {
-                let (z0, z1, r) = self.capsules[arm][b];
-                let f = frames[arm].link(body_link(b));
-                out[arm][b] = Shape::Capsule(Capsule {
+        for ((shapes, capsules), f) in out.iter_mut().zip(self.capsules.iter()).zip(frames.iter()) {
+            for (b, (slot, &(z0, z1, r))) in shapes.iter_mut().zip(capsules.iter()).enumerate() {
+                let f = f.link(body_link(b));
+                *slot = Shape::Capsule(Capsule {
                     a: apply(f, &Vector3::new(T::zero(), T::zero(), z0)),
                     b: apply(f, &Vector3::new(T::zero(), T::zero(), z1)),
                     radius: r,
@@ -771,10 +784,10 @@ fn add_motion<T: Real>(
     }
     if base && !matches!(body, Body::Obstacle(_)) {
         // v(p) = (vx − ω p_y, vy + ω p_x, 0) in the base frame.
-        if let Some(cols) = row.get_mut(ARM_VARS..ARM_VARS + BASE_VARS) {
-            cols[0] += scale * n.x;
-            cols[1] += scale * n.y;
-            cols[2] += scale * (n.y * p.x - n.x * p.y);
+        if let Some([vx, vy, omega]) = row.get_mut(ARM_VARS..ARM_VARS + BASE_VARS) {
+            *vx += scale * n.x;
+            *vy += scale * n.y;
+            *omega += scale * (n.y * p.x - n.x * p.y);
         }
     }
 }
@@ -798,11 +811,12 @@ fn lever_bounds<T: Real>(
         }
         s
     };
-    let levers = core::array::from_fn(|b| {
-        let link = body_link(b);
+    let mut body = 0usize;
+    let levers = capsules.map(|(z0, z1, r)| {
+        let link = body_link(body);
+        body += 1;
         let l = link.index();
         let frame = f.link(link);
-        let (z0, z1, r) = capsules[b];
         let o = origin(l);
         let far =
             |z: T| real::sqrt((apply(frame, &Vector3::new(T::zero(), T::zero(), z)) - o).norm_squared());
@@ -849,8 +863,8 @@ fn is_mount_neighbour(arm: usize, body: usize, owner: StaticOwner) -> bool {
 fn point_box_distance_squared<T: Real>(p: &Vector3<T>, c: &Cuboid<T>) -> T {
     let local = c.pose.rotation.matrix().transpose() * (p - c.pose.translation.vector);
     let mut s = T::zero();
-    for i in 0..3 {
-        let e = real::abs(local[i]) - real::abs(c.half_extents[i]);
+    for (&x, &h) in local.iter().zip(c.half_extents.iter()) {
+        let e = real::abs(x) - real::abs(h);
         if e > T::zero() {
             s += e * e;
         }
@@ -1051,5 +1065,27 @@ mod tests {
             // Not vacuous: at some configuration a bound is nearly reached.
             assert!(tightest < 1e-3, "bounds never tight: {tightest}");
         }
+    }
+}
+
+/// `a[i]`, or NaN when `i` is out of range. Never out of range by construction (every index is
+/// a joint or variable of a fixed-size array); should it ever be, NaN makes the QP refuse the
+/// problem and the filter brake, instead of a panic.
+#[inline]
+fn at<T: Real>(a: &[T], i: usize) -> T {
+    a.get(i).copied().unwrap_or(T::of(f64::NAN))
+}
+
+/// `a[arm][j]`, as [`at`].
+#[inline]
+fn at2<T: Real>(a: &[[T; ARM_DOF]; ARMS], arm: usize, j: usize) -> T {
+    a.get(arm).map_or(T::of(f64::NAN), |row| at(row, j))
+}
+
+/// `a[i] = v` when `i` is in range (it always is: see [`at`]).
+#[inline]
+fn set<T: Copy>(a: &mut [T], i: usize, v: T) {
+    if let Some(x) = a.get_mut(i) {
+        *x = v;
     }
 }
