@@ -2,8 +2,9 @@
 //! panic on corrupted, truncated or random bytes.
 
 use marc_controller::bundle::{
-    Bundle, BundleError, Dim, FORMAT_VERSION, HEADER_LEN, SCHEMA_HASH, Tensor, crc32::crc32,
+    Bundle, BundleError, Dim, FORMAT_VERSION, HEADER_LEN, SCHEMA_HASH, crc32::crc32,
 };
+use marc_controller::policy::{ParamError, Tensor};
 use marc_controller::task::{AgentRole, TaskId};
 use proptest::prelude::*;
 
@@ -172,65 +173,60 @@ fn content_errors_name_agent_tensor_and_index() {
         parse(&o.to_bytes()),
         Err(BundleError::DimsMismatch { agent: AgentRole::Wheels, dim: Dim::Action, expected: 8, found: 7 })
     );
+    let tensor = |agent, error| Err(BundleError::Tensor { agent, error });
     let mut o = base.clone();
     o.agents[2].obs_mean.truncate(4 * 63);
     assert_eq!(
         parse(&o.to_bytes()),
-        Err(BundleError::TensorLength {
-            agent: AgentRole::RightArm,
-            tensor: Tensor::ObsMean,
-            expected: 256,
-            found: 252
-        })
+        tensor(
+            AgentRole::RightArm,
+            ParamError::WrongLength { tensor: Tensor::ObsMean, expected: 256, found: 252 }
+        )
     );
+    let mut o = base.clone();
+    o.agents[0].params.extend_from_slice(&[0; 4]);
+    assert!(matches!(
+        parse(&o.to_bytes()),
+        Err(BundleError::Tensor {
+            agent: AgentRole::Wheels,
+            error: ParamError::WrongLength { tensor: Tensor::MlpParams, .. }
+        })
+    ));
 
-    // A NaN weight deep inside W2 of the right arm: found, with its index.
+    // A NaN weight deep inside W2 of the right arm: found, with its tensor and index in it.
     let mut o = base.clone();
     let index = 64 * 64 + 64 + 123;
     o.agents[2].params[4 * index..4 * index + 4].copy_from_slice(&f32::NAN.to_le_bytes());
-    match parse(&o.to_bytes()) {
-        Err(BundleError::BadValue {
-            agent: AgentRole::RightArm,
-            tensor: Tensor::Params,
-            index: i,
-            value,
-        }) => {
-            assert_eq!(i, index);
-            assert!(value.is_nan());
-        }
-        other => panic!("{other:?}"),
-    }
+    assert_eq!(
+        parse(&o.to_bytes()),
+        tensor(AgentRole::RightArm, ParamError::NonFinite { tensor: Tensor::W2, index: 123 })
+    );
     let mut o = base.clone();
     o.agents[1].params[0..4].copy_from_slice(&f32::INFINITY.to_le_bytes());
-    assert!(matches!(
+    assert_eq!(
         parse(&o.to_bytes()),
-        Err(BundleError::BadValue { agent: AgentRole::LeftArm, tensor: Tensor::Params, index: 0, .. })
-    ));
+        tensor(AgentRole::LeftArm, ParamError::NonFinite { tensor: Tensor::W1, index: 0 })
+    );
     let mut o = base.clone();
     o.agents[0].obs_std[8..12].copy_from_slice(&0.0f32.to_le_bytes());
     assert_eq!(
         parse(&o.to_bytes()),
-        Err(BundleError::BadValue { agent: AgentRole::Wheels, tensor: Tensor::ObsStd, index: 2, value: 0.0 })
+        tensor(AgentRole::Wheels, ParamError::NotPositive { tensor: Tensor::ObsStd, index: 2 })
     );
     // An arm may not be asked to move faster than its joint's speed limit.
     let mut o = base.clone();
     let too_fast = (marc_ik::LEFT_ARM.joints[3].velocity as f32) * 0.1 * 1.01;
     o.agents[1].action_scale[12..16].copy_from_slice(&too_fast.to_le_bytes());
-    assert_eq!(
-        parse(&o.to_bytes()),
-        Err(BundleError::BadValue {
-            agent: AgentRole::LeftArm,
-            tensor: Tensor::ActionScale,
-            index: 3,
-            value: too_fast
-        })
-    );
-    let mut o = base.clone();
-    o.agents[0].action_scale = le_bytes(&[0.5, 0.5, 0.5, -0.5, 10.0, 10.0, 10.0, 10.0]);
     assert!(matches!(
         parse(&o.to_bytes()),
-        Err(BundleError::BadValue { agent: AgentRole::Wheels, tensor: Tensor::ActionScale, index: 3, .. })
+        Err(BundleError::ActionScaleTooLarge { agent: AgentRole::LeftArm, index: 3, value, .. }) if value == too_fast
     ));
+    let mut o = base.clone();
+    o.agents[0].action_scale = le_bytes(&[0.5, 0.5, 0.5, -0.5, 10.0, 10.0, 10.0, 10.0]);
+    assert_eq!(
+        parse(&o.to_bytes()),
+        tensor(AgentRole::Wheels, ParamError::NotPositive { tensor: Tensor::ActionScale, index: 3 })
+    );
 }
 
 #[test]
@@ -262,8 +258,7 @@ fn scalar_parameters_out_of_range_are_named() {
         match parse(&o.to_bytes()) {
             Err(BundleError::OutOfRange { parameter, .. }) => assert_eq!(parameter, name),
             // The arm scales are checked against the decision period before the filter.
-            Err(BundleError::BadValue { tensor: Tensor::ActionScale, .. })
-                if name.starts_with("decision") => {}
+            Err(BundleError::ActionScaleTooLarge { .. }) if name.starts_with("decision") => {}
             other => panic!("{name}: {other:?}"),
         }
     }
@@ -274,7 +269,7 @@ fn messages_say_what_and_where() {
     let mut o = OwnedBundle::seeded(TaskId::BeamPlate, 5);
     o.agents[1].obs_std[0..4].copy_from_slice(&(-1.0f32).to_le_bytes());
     let e = parse(&o.to_bytes()).expect_err("negative std");
-    assert_eq!(e.to_string(), "right arm: observation std [0] = -1 is not allowed");
+    assert_eq!(e.to_string(), "right arm: tensor obs_std: value 0 must be > 0");
     let e = parse(&[0u8; 3]).expect_err("short");
     assert_eq!(e.to_string(), "bundle truncated: needs 24 bytes, has 3");
 }

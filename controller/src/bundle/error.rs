@@ -2,32 +2,8 @@
 
 use core::fmt;
 
+use crate::policy::ParamError;
 use crate::task::{AgentRole, TaskId};
-
-/// A tensor of an agent record.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Tensor {
-    /// The network parameters (W1, b1, W2, b2, W3, b3 in one blob).
-    Params,
-    /// Observation means.
-    ObsMean,
-    /// Observation standard deviations.
-    ObsStd,
-    /// Action scales.
-    ActionScale,
-}
-
-impl Tensor {
-    /// Its name in messages.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Tensor::Params => "network parameters",
-            Tensor::ObsMean => "observation mean",
-            Tensor::ObsStd => "observation std",
-            Tensor::ActionScale => "action scale",
-        }
-    }
-}
 
 /// A network dimension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -133,29 +109,25 @@ pub enum BundleError {
         /// The bundle's.
         found: usize,
     },
-    /// A tensor has the wrong number of bytes.
-    TensorLength {
+    /// A tensor was refused by the policy runtime's checks: wrong length, a NaN or infinite
+    /// value, or a standard deviation or action scale not > 0 (with the tensor and index).
+    Tensor {
         /// The agent.
         agent: AgentRole,
-        /// The tensor.
-        tensor: Tensor,
-        /// Bytes expected (4 per f32).
-        expected: usize,
-        /// Bytes found.
-        found: usize,
+        /// What is wrong, and where in which tensor.
+        error: ParamError,
     },
-    /// A value in a tensor is NaN or infinite, or outside its allowed range (std and action
-    /// scales must be > 0; arm action scales at most the joint's speed limit times the
-    /// decision period).
-    BadValue {
+    /// An arm's action scale lets a joint move faster than its speed limit over one decision
+    /// period.
+    ActionScaleTooLarge {
         /// The agent.
         agent: AgentRole,
-        /// The tensor.
-        tensor: Tensor,
-        /// Index of the first bad value.
+        /// Joint (action entry) index.
         index: usize,
-        /// The value.
+        /// The scale, rad per decision step.
         value: f32,
+        /// Speed limit × decision period, rad.
+        max: f32,
     },
     /// A scalar parameter is outside its allowed range (or not finite).
     OutOfRange {
@@ -211,12 +183,11 @@ impl fmt::Display for BundleError {
             BundleError::DimsMismatch { agent, dim, expected, found } => {
                 write!(f, "{agent}: {} is {found}, the compiled network has {expected}", dim.name())
             }
-            BundleError::TensorLength { agent, tensor, expected, found } => {
-                write!(f, "{agent}: {} has {found} bytes, expected {expected}", tensor.name())
-            }
-            BundleError::BadValue { agent, tensor, index, value } => {
-                write!(f, "{agent}: {} [{index}] = {value} is not allowed", tensor.name())
-            }
+            BundleError::Tensor { agent, error } => write!(f, "{agent}: {error}"),
+            BundleError::ActionScaleTooLarge { agent, index, value, max } => write!(
+                f,
+                "{agent}: action scale [{index}] = {value} rad per decision step exceeds the speed limit's {max}"
+            ),
             BundleError::OutOfRange { parameter, value, min, max } => {
                 write!(f, "{parameter} = {value} is outside [{min}, {max}]")
             }

@@ -2,11 +2,12 @@
 //! controller was compiled for. Nothing is copied: the result borrows the input bytes.
 
 use super::crc32::crc32;
-use super::error::{BundleError, Dim, Tensor};
+use super::error::{BundleError, Dim};
 use super::format::{
     AgentRecord, BundlePayload, FORMAT_VERSION, HEADER_LEN, MAGIC, SCHEMA_HASH, SHIPPED_ROBOT_MODEL_HASH,
 };
-use crate::task::{AgentRole, OBS_DIM, POLICY_WIDTH};
+use crate::policy::{ActionDecoder, Mlp, Normalizer, ParamError};
+use crate::task::{ARM_ACTION_DIM, AgentRole, OBS_DIM, POLICY_WIDTH, WHEEL_ACTION_DIM};
 use marc_ik::ARM_DOF;
 
 /// What a bundle is checked against: the robot it must be for and its joint speed limits.
@@ -42,7 +43,8 @@ pub struct Bundle<'a> {
     pub payload: BundlePayload<'a>,
 }
 
-/// Number of f32 network parameters of an `inputs → hidden → hidden → outputs` MLP.
+/// Number of f32 network parameters of an `inputs → hidden → hidden → outputs` MLP (the
+/// layout of [`Mlp`]).
 pub const fn param_count(inputs: usize, hidden: usize, outputs: usize) -> usize {
     hidden * inputs + hidden + hidden * hidden + hidden + outputs * hidden + outputs
 }
@@ -203,32 +205,23 @@ fn validate_agent(
             return Err(BundleError::DimsMismatch { agent, dim, expected, found });
         }
     }
-    let (inputs, hidden, outputs) = (OBS_DIM, POLICY_WIDTH, agent.action_dim());
-    let tensors = [
-        (Tensor::Params, a.params, param_count(inputs, hidden, outputs)),
-        (Tensor::ObsMean, a.obs_mean, inputs),
-        (Tensor::ObsStd, a.obs_std, inputs),
-        (Tensor::ActionScale, a.action_scale, outputs),
-    ];
-    for (tensor, bytes, count) in tensors {
-        if bytes.len() != 4 * count {
-            return Err(BundleError::TensorLength { agent, tensor, expected: 4 * count, found: bytes.len() });
+    // The tensors: the policy runtime's own checks (the controller builds the same views).
+    let tensor = |error: ParamError| BundleError::Tensor { agent, error };
+    Normalizer::<OBS_DIM>::new(a.obs_mean, a.obs_std).map_err(tensor)?;
+    let scales = match agent {
+        AgentRole::LeftArm | AgentRole::RightArm => {
+            Mlp::<OBS_DIM, POLICY_WIDTH, ARM_ACTION_DIM>::from_le_bytes(a.params).map_err(tensor)?;
+            ActionDecoder::<ARM_ACTION_DIM>::new(a.action_scale).map_err(tensor)?.scale()
         }
-        for (index, chunk) in bytes.chunks_exact(4).enumerate() {
-            // `chunks_exact(4)` yields 4-byte chunks only; NaN would be refused below anyway.
-            let value = <[u8; 4]>::try_from(chunk).map_or(f32::NAN, f32::from_le_bytes);
-            let ok = match tensor {
-                Tensor::Params | Tensor::ObsMean => value.is_finite(),
-                Tensor::ObsStd => value.is_finite() && value > 0.0,
-                Tensor::ActionScale => {
-                    value.is_finite()
-                        && value > 0.0
-                        && value <= scale_limit(agent, index, decision_period, context)
-                }
-            };
-            if !ok {
-                return Err(BundleError::BadValue { agent, tensor, index, value });
-            }
+        AgentRole::Wheels => {
+            Mlp::<OBS_DIM, POLICY_WIDTH, WHEEL_ACTION_DIM>::from_le_bytes(a.params).map_err(tensor)?;
+            ActionDecoder::<WHEEL_ACTION_DIM>::new(a.action_scale).map_err(tensor)?.scale()
+        }
+    };
+    for (index, value) in scales.iter().enumerate() {
+        let max = scale_limit(agent, index, decision_period, context);
+        if !(value <= max) {
+            return Err(BundleError::ActionScaleTooLarge { agent, index, value, max });
         }
     }
     Ok(())

@@ -16,7 +16,7 @@ pub mod format;
 pub mod load;
 pub mod write;
 
-pub use error::{BundleError, Dim, Tensor, WriteError};
+pub use error::{BundleError, Dim, WriteError};
 pub use format::{
     AgentRecord, BundlePayload, FORMAT_VERSION, FilterParams, HEADER_LEN, MAGIC, PhaseParams, SCHEMA_HASH,
     SHIPPED_ROBOT_MODEL_HASH, robot_model_hash,
