@@ -1,14 +1,20 @@
 //! # marc-controller: the control cycle robot firmware links
 //!
-//! `#![no_std]`, no allocation, no clock, no global state: the control cycle of
-//! `../shared/DESIGN.md`. Present today:
+//! `#![no_std]`, no allocation, no clock, no global state: [`Controller::step`] is the control
+//! cycle of `../shared/DESIGN.md`, one bounded, deterministic cycle per sensor frame.
 //!
-//! - [`safety`]: the QP safety filter (step 5 of the cycle): proximity geometry, the robot's
-//!   collision model, a Goldfarb-Idnani QP solver and [`safety::SafetyFilter`];
+//! - [`bundle`]: the policy bundle (format, checks with located errors, writer);
+//! - [`frames`]: the sensor and command frames, fault bits, wire sizes;
+//! - [`controller`]: [`Controller`]: validation → observations → policies or IK → safety
+//!   filter → command;
+//! - [`task`]: the four tasks, their agents, the observation layout and the hand-over
+//!   predicates (shared with the training harness);
+//! - [`phase`]: the per-arm phase machine (policy ⇄ analytic IK);
+//! - [`policy`]: fixed-size MLPs over in-place weights, normalisation, action decoding;
+//! - [`safety`]: the QP safety filter: proximity geometry, the collision model, the
+//!   Goldfarb-Idnani solver and [`safety::SafetyFilter`];
+//! - [`selftest`]: the scripted stream behind the golden determinism hash (host and firmware);
 //! - [`RobotArms`]: the shipped arms, built from the `const` specs of [`marc_ik`].
-//!
-//! Still to come (see the open issues): bundle loading, observation builders, fixed-size
-//! policies, the phase machine and `Controller::step`.
 #![no_std]
 #![deny(unsafe_code)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::indexing_slicing))]

@@ -137,16 +137,16 @@ pub struct AgentRecord<'a> {
     pub hidden_width: u16,
     /// Action length (7 for an arm, 8 for the wheels).
     pub action_dim: u16,
-    /// W1 [H][I], b1 [H], W2 [H][H], b2 [H], W3 [O][H], b3 [O], f32 little-endian.
+    /// `W1[H][I]`, `b1[H]`, `W2[H][H]`, `b2[H]`, `W3[O][H]`, `b3[O]`, f32 little-endian.
     #[serde(borrow)]
     pub params: &'a [u8],
-    /// Observation means [I], f32 little-endian.
+    /// Observation means `[I]`, f32 little-endian.
     #[serde(borrow)]
     pub obs_mean: &'a [u8],
-    /// Observation standard deviations [I] (> 0), f32 little-endian.
+    /// Observation standard deviations `[I]` (> 0), f32 little-endian.
     #[serde(borrow)]
     pub obs_std: &'a [u8],
-    /// Action scales [O] (> 0): the command is `tanh(mean) · scale`, f32 little-endian.
+    /// Action scales `[O]` (> 0): the command is `tanh(mean) · scale`, f32 little-endian.
     #[serde(borrow)]
     pub action_scale: &'a [u8],
 }

@@ -7,7 +7,7 @@
 //!
 //! - [`format`]: the layout, the schema hash, the robot-model hash, the payload types;
 //! - [`load`]: [`Bundle::parse`], every check with a precise [`BundleError`];
-//! - [`write`]: [`write_bundle`] for the exporter and tests;
+//! - [`write`](mod@write): [`write_bundle`] for the exporter and tests;
 //! - [`crc32`]: the IEEE CRC-32.
 
 pub mod crc32;

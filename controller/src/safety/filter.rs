@@ -1020,6 +1020,28 @@ impl<'p, T: Real> Collector<'p, T> {
     }
 }
 
+/// `a[i]`, or NaN when `i` is out of range. Never out of range by construction (every index is
+/// a joint or variable of a fixed-size array); should it ever be, NaN makes the QP refuse the
+/// problem and the filter brake, instead of a panic.
+#[inline]
+fn at<T: Real>(a: &[T], i: usize) -> T {
+    a.get(i).copied().unwrap_or(T::of(f64::NAN))
+}
+
+/// `a[arm][j]`, as [`at`].
+#[inline]
+fn at2<T: Real>(a: &[[T; ARM_DOF]; ARMS], arm: usize, j: usize) -> T {
+    a.get(arm).map_or(T::of(f64::NAN), |row| at(row, j))
+}
+
+/// `a[i] = v` when `i` is in range (it always is: see [`at`]).
+#[inline]
+fn set<T: Copy>(a: &mut [T], i: usize, v: T) {
+    if let Some(x) = a.get_mut(i) {
+        *x = v;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1065,27 +1087,5 @@ mod tests {
             // Not vacuous: at some configuration a bound is nearly reached.
             assert!(tightest < 1e-3, "bounds never tight: {tightest}");
         }
-    }
-}
-
-/// `a[i]`, or NaN when `i` is out of range. Never out of range by construction (every index is
-/// a joint or variable of a fixed-size array); should it ever be, NaN makes the QP refuse the
-/// problem and the filter brake, instead of a panic.
-#[inline]
-fn at<T: Real>(a: &[T], i: usize) -> T {
-    a.get(i).copied().unwrap_or(T::of(f64::NAN))
-}
-
-/// `a[arm][j]`, as [`at`].
-#[inline]
-fn at2<T: Real>(a: &[[T; ARM_DOF]; ARMS], arm: usize, j: usize) -> T {
-    a.get(arm).map_or(T::of(f64::NAN), |row| at(row, j))
-}
-
-/// `a[i] = v` when `i` is in range (it always is: see [`at`]).
-#[inline]
-fn set<T: Copy>(a: &mut [T], i: usize, v: T) {
-    if let Some(x) = a.get_mut(i) {
-        *x = v;
     }
 }
