@@ -17,7 +17,10 @@
 //! - [`RobotArms`]: the shipped arms, built from the `const` specs of [`marc_ik`].
 #![no_std]
 #![deny(unsafe_code)]
-#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::indexing_slicing))]
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::indexing_slicing)
+)]
 #![warn(missing_docs)]
 
 pub mod bundle;
