@@ -158,7 +158,6 @@ pub struct Controller<'a> {
     dt: f32,
     decimation: u16,
     phase_params: PhaseParams,
-    arms: [ArmModel<f32>; 2],
     filter: SafetyFilter<f32>,
     arm_policies: [ArmPolicy<'a>; 2],
     wheel_policy: Option<WheelPolicy<'a>>,
@@ -196,10 +195,8 @@ impl<'a> Controller<'a> {
 
     /// A controller for an already validated payload.
     pub fn new(payload: BundlePayload<'a>) -> Result<Self, ControllerError> {
-        let arms = [
-            ArmModel::new(&marc_ik::LEFT_ARM).map_err(ControllerError::Model)?,
-            ArmModel::new(&marc_ik::RIGHT_ARM).map_err(ControllerError::Model)?,
-        ];
+        let left = ArmModel::new(&marc_ik::LEFT_ARM).map_err(ControllerError::Model)?;
+        let right = ArmModel::new(&marc_ik::RIGHT_ARM).map_err(ControllerError::Model)?;
         let f = payload.filter;
         let mut config = FilterConfig::<f32>::default_100hz();
         config.dt = payload.control_period_s;
@@ -209,9 +206,7 @@ impl<'a> Controller<'a> {
         config.joint_margin = f.joint_margin_rad;
         config.joint_acceleration = [f.joint_acceleration_rad_s2.unwrap_or(f32::INFINITY); ARM_DOF];
         config.max_iterations = f.max_iterations as u32;
-        let [left, right] = arms.clone();
-        let filter = SafetyFilter::new(left, right, &SHIPPED_COLLISION_MODEL, config)
-            .map_err(ControllerError::Filter)?;
+        config.validate().map_err(ControllerError::Filter)?;
         let record = |role: AgentRole| payload.agents.iter().find(|a| a.role == role);
         let missing = ControllerError::Bundle(BundleError::WrongAgents {
             task: payload.task,
@@ -233,8 +228,9 @@ impl<'a> Controller<'a> {
             dt: payload.control_period_s,
             decimation: payload.decimation,
             phase_params: payload.phase,
-            arms,
-            filter,
+            // The 19 KB filter is built here, in place (see `with_valid_config`); it also
+            // owns the arm models the cycle uses.
+            filter: SafetyFilter::with_valid_config(left, right, &SHIPPED_COLLISION_MODEL, config),
             arm_policies,
             wheel_policy,
             scratch: MlpScratch::new(),
@@ -283,9 +279,9 @@ impl<'a> Controller<'a> {
         let mut faults = faults;
         let dt = self.dt;
         // Forward kinematics: fingertip, palm and link-7 poses of both arms.
-        let tips = Side::ALL.map(|s| s.of(&self.arms).forward(s.of(&frame.arm_q), ToolFrame::Fingertips));
-        let palms = Side::ALL.map(|s| s.of(&self.arms).forward(s.of(&frame.arm_q), ToolFrame::Palm));
-        let link7 = Side::ALL.map(|s| *s.of(&self.arms).frames(s.of(&frame.arm_q)).link(Link::L7));
+        let tips = Side::ALL.map(|s| s.of(self.filter.arms()).forward(s.of(&frame.arm_q), ToolFrame::Fingertips));
+        let palms = Side::ALL.map(|s| s.of(self.filter.arms()).forward(s.of(&frame.arm_q), ToolFrame::Palm));
+        let link7 = Side::ALL.map(|s| *s.of(self.filter.arms()).frames(s.of(&frame.arm_q)).link(Link::L7));
         // Phase machine: events from this frame, transitions from the phases as they were.
         let before = self.state.map(|s| s.phase);
         for side in Side::ALL {
@@ -397,7 +393,7 @@ impl<'a> Controller<'a> {
                 }
                 let s = line.done as f32 / line.cycles as f32;
                 let goal = marc_ik::path::interpolate_pose(&line.start, &line.goal, s);
-                match side.of(&self.arms).solve_nearest(&goal, ToolFrame::Fingertips, q_now) {
+                match side.of(self.filter.arms()).solve_nearest(&goal, ToolFrame::Fingertips, q_now) {
                     Ok(sol) if sol.within_limits => {
                         for ((v, &qd), &q) in proposal.iter_mut().zip(sol.q.iter()).zip(q_now.iter()) {
                             *v = (qd - q) / dt;
@@ -536,7 +532,7 @@ impl<'a> Controller<'a> {
         if !finite {
             f = f.union(Faults::NON_FINITE_INPUT);
         }
-        for (arm, q) in self.arms.iter().zip(frame.arm_q.iter()) {
+        for (arm, q) in self.filter.arms().iter().zip(frame.arm_q.iter()) {
             let out = q
                 .iter()
                 .zip(arm.lower_limits().iter().zip(arm.upper_limits().iter()))

@@ -326,11 +326,24 @@ impl<T: Real> SafetyFilter<T> {
         config: FilterConfig<T>,
     ) -> Result<Self, ConfigError> {
         config.validate()?;
+        Ok(Self::with_valid_config(left, right, collision, config))
+    }
+
+    /// [`new`](Self::new) for a configuration that [`FilterConfig::validate`] accepted. No
+    /// `Result` around the 19 KB value: built inline in the caller's destination (the
+    /// controller's own field), the firmware's boot needs no temporary copy of it.
+    #[inline(always)]
+    pub fn with_valid_config(
+        left: ArmModel<T>,
+        right: ArmModel<T>,
+        collision: &CollisionModelSpec,
+        config: FilterConfig<T>,
+    ) -> Self {
         let caps = collision.arm_bodies.map(|c| (T::of(c.z0), T::of(c.z1), T::of(c.radius)));
         let statics = collision.static_bodies.map(|(s, o)| (static_shape(&s), o));
         let (left_levers, left_chain) = lever_bounds(&left, &caps);
         let (right_levers, right_chain) = lever_bounds(&right, &caps);
-        Ok(Self {
+        Self {
             config,
             arms: [left, right],
             capsules: [caps, caps],
@@ -350,7 +363,12 @@ impl<T: Real> SafetyFilter<T> {
             warm_pairs: [None; MAX_VARS],
             warm_bounds: [0; MAX_VARS],
             warm_bound_count: 0,
-        })
+        }
+    }
+
+    /// The two arm models, `[left, right]`.
+    pub fn arms(&self) -> &[ArmModel<T>; ARMS] {
+        &self.arms
     }
 
     /// The configuration in use.
