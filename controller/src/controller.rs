@@ -279,7 +279,8 @@ impl<'a> Controller<'a> {
         let mut faults = faults;
         let dt = self.dt;
         // Forward kinematics: fingertip, palm and link-7 poses of both arms.
-        let tips = Side::ALL.map(|s| s.of(self.filter.arms()).forward(s.of(&frame.arm_q), ToolFrame::Fingertips));
+        let tips =
+            Side::ALL.map(|s| s.of(self.filter.arms()).forward(s.of(&frame.arm_q), ToolFrame::Fingertips));
         let palms = Side::ALL.map(|s| s.of(self.filter.arms()).forward(s.of(&frame.arm_q), ToolFrame::Palm));
         let link7 = Side::ALL.map(|s| *s.of(self.filter.arms()).frames(s.of(&frame.arm_q)).link(Link::L7));
         // Phase machine: events from this frame, transitions from the phases as they were.
