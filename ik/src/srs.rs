@@ -171,9 +171,12 @@ impl<T: Real> PsiIntervals<T> {
         let mut out = Self::empty();
         let (mut i, mut j) = (0, 0);
         // Each pass advances i or j: at most len + other.len passes.
-        while i < self.len && j < other.len {
-            let (a0, a1) = (self.lo[i], self.hi[i]);
-            let (b0, b1) = (other.lo[j], other.hi[j]);
+        while let (Some(&a0), Some(&a1), Some(&b0), Some(&b1)) = (
+            self.lo.get(i).filter(|_| i < self.len),
+            self.hi.get(i),
+            other.lo.get(j).filter(|_| j < other.len),
+            other.hi.get(j),
+        ) {
             let lo = if a0 > b0 { a0 } else { b0 };
             let hi = if a1 < b1 { a1 } else { b1 };
             if lo <= hi {
@@ -275,7 +278,10 @@ const PSI_JOINTS: [(usize, bool, JointFunction); 6] = [
 
 /// `a sin ψ + b cos ψ + c` coefficients of one matrix entry.
 fn entry<T: Real>(a: &Matrix3<T>, b: &Matrix3<T>, c: &Matrix3<T>, rc: (usize, usize)) -> [T; 3] {
-    [a[rc], b[rc], c[rc]]
+    // `rc` comes from the constant JOINT_FUNCTIONS table (rows and columns < 3); `get` keeps
+    // the bounds check out of the firmware (a miss would give NaN, and no solution).
+    let at = |m: &Matrix3<T>| m.get(rc).copied().unwrap_or(T::of(f64::NAN));
+    [at(a), at(b), at(c)]
 }
 
 fn eval<T: Real>(k: &[T; 3], s: T, c: T) -> T {
@@ -455,8 +461,10 @@ impl<'m, T: Real> SwivelSolver<'m, T> {
         c: &Matrix3<T>,
     ) -> [PsiIntervals<T>; 2] {
         let arm = self.arm;
-        let [lo, hi] = arm.canonical_limits[j];
-        let [(sin_lo, cos_lo), (sin_hi, cos_hi)] = arm.canonical_limit_sin_cos[j];
+        let nan = T::of(f64::NAN);
+        let [lo, hi] = arm.canonical_limits.get(j).copied().unwrap_or([nan, nan]);
+        let [(sin_lo, cos_lo), (sin_hi, cos_hi)] =
+            arm.canonical_limit_sin_cos.get(j).copied().unwrap_or([(nan, nan), (nan, nan)]);
         let mut points = [T::zero(); 6];
         points[0] = -T::pi();
         let mut n = 1;

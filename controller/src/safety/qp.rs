@@ -20,7 +20,11 @@
 //!
 //! Indexing: every array here has a const-generic length; each index is a loop variable bounded
 //! by `n ≤ N`, `m ≤ M`, `q ≤ n` or a constraint id `< 2n + m`, all checked on entry, so no index
-//! can be out of range.
+//! can be out of range. That is why this module alone allows `clippy::indexing_slicing`; the
+//! proof that no bounds check survives is mechanical: the firmware's `panic_never` image
+//! (controller/firmware) links only when no panic path is reachable from the control cycle,
+//! and CI builds it. Where the compiler could not see a bound, the code says it with a `min`
+//! or a checked access.
 #![allow(clippy::indexing_slicing, clippy::needless_range_loop)]
 
 use marc_ik::Real;
@@ -333,7 +337,9 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                         z[i] += col[i] * d[k];
                     }
                 }
-                // r = R⁻¹ d[..q]: how the active multipliers change per unit of u_p.
+                // r = R⁻¹ d[..q]: how the active multipliers change per unit of u_p. (`q ≤ n ≤ N`
+                // always; saying so lets the compiler drop the bounds checks.)
+                q = q.min(n).min(N);
                 let mut r = [T::zero(); N];
                 for i in (0..q).rev() {
                     let mut s = d[i];
@@ -344,9 +350,9 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                 }
                 // Partial step: the first active multiplier to reach zero.
                 let mut t1: Option<(T, usize)> = None;
-                for k in 0..q {
-                    if r[k] > T::zero() {
-                        let t = self.u[k] / r[k];
+                for (k, (&rk, &uk)) in r.iter().zip(self.u.iter()).enumerate().take(q) {
+                    if rk > T::zero() {
+                        let t = uk / rk;
                         if t1.is_none_or(|(b, _)| t < b) {
                             t1 = Some((t, k));
                         }
@@ -381,8 +387,8 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                 for i in 0..n {
                     x[i] += t * z[i];
                 }
-                for k in 0..q {
-                    self.u[k] -= t * r[k];
+                for (uk, &rk) in self.u.iter_mut().zip(r.iter()).take(q) {
+                    *uk -= t * rk;
                 }
                 u_p += t;
                 if full {
@@ -399,7 +405,8 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                     continue 'outer;
                 }
                 let Some((_, drop)) = t1 else { break 'outer QpStatus::Infeasible };
-                self.set_active(self.active[drop], n, false);
+                let Some(&dropped) = self.active.get(drop) else { break 'outer QpStatus::Infeasible };
+                self.set_active(dropped, n, false);
                 q = self.drop_constraint(drop, q, n);
             }
         };
@@ -407,10 +414,11 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
         for i in 0..n {
             out.x[i] = x[i] / self.sqrt_w[i];
         }
-        for k in 0..q {
-            let c = self.active[k] as usize;
-            out.active[k] = self.active[k];
-            out.multiplier[k] = if c < 2 * n { self.u[k] * self.sqrt_w[c / 2] } else { self.u[k] };
+        for (k, (&id, &u)) in self.active.iter().zip(self.u.iter()).enumerate().take(q) {
+            let c = id as usize;
+            out.active[k] = id;
+            out.multiplier[k] =
+                if c < 2 * n { u * self.sqrt_w.get(c / 2).copied().unwrap_or(T::one()) } else { u };
         }
         out.active_count = q;
         out.iterations = iterations;
@@ -420,7 +428,8 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
 
     /// Scales the rows, checks the data. `false` on invalid input.
     fn prepare(&mut self, p: &QpProblem<T, N, M>) -> bool {
-        let (n, m) = (p.n, p.m);
+        // `solve` checked both; the `min` tells the compiler, which then drops the bounds checks.
+        let (n, m) = (p.n.min(N), p.m.min(M));
         for i in 0..n {
             let w = p.weight[i];
             if !(w > T::zero()) || !real::is_finite(w) || !real::is_finite(p.reference[i]) {
@@ -461,7 +470,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     /// cannot move along the normal and an obstacle, would blow it up.)
     fn scale(&self, p: &QpProblem<T, N, M>, x: &[T; N]) -> T {
         let mut s = T::zero();
-        for i in 0..p.n {
+        for i in 0..p.n.min(N) {
             let v = real::abs(x[i]);
             if v > s {
                 s = v;
@@ -473,40 +482,47 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     /// Scaled slack `ñ_c · x̃ − b̃_c` (negative when violated).
     #[inline]
     fn scaled_slack(&self, p: &QpProblem<T, N, M>, c: ConstraintId, x: &[T; N]) -> T {
+        // Ids are `< 2n + m` by construction; an id past the arrays reads NaN (the constraint
+        // then counts as not violated) instead of panicking.
         let c = c as usize;
-        let n = p.n;
+        let n = p.n.min(N);
+        let nan = T::of(f64::NAN);
         if c < 2 * n {
             let i = c / 2;
+            let (xi, w) = (x.get(i).copied().unwrap_or(nan), self.sqrt_w.get(i).copied().unwrap_or(nan));
             if c.is_multiple_of(2) {
-                x[i] - p.lower[i] * self.sqrt_w[i]
+                xi - p.lower.get(i).copied().unwrap_or(nan) * w
             } else {
-                p.upper[i] * self.sqrt_w[i] - x[i]
+                p.upper.get(i).copied().unwrap_or(nan) * w - xi
             }
         } else {
             let k = c - 2 * n;
-            dot(&self.scaled_rows[k], x, n) - p.rhs[k]
+            match (self.scaled_rows.get(k), p.rhs.get(k)) {
+                (Some(row), Some(&b)) => dot(row, x, n) - b,
+                _ => nan,
+            }
         }
     }
 
     fn normal_norm(&self, p: &QpProblem<T, N, M>, c: ConstraintId) -> T {
         let c = c as usize;
-        if c < 2 * p.n { T::one() } else { self.row_norm[c - 2 * p.n] }
+        let n = p.n.min(N);
+        if c < 2 * n { T::one() } else { self.row_norm.get(c - 2 * n).copied().unwrap_or(T::zero()) }
     }
 
     /// `d = Jᵀ ñ_c`.
     fn jt_times_normal(&self, p: &QpProblem<T, N, M>, c: ConstraintId, d: &mut [T; N]) {
         let c = c as usize;
-        let n = p.n;
+        let n = p.n.min(N);
         if c < 2 * n {
             let i = c / 2;
             let sign = if c.is_multiple_of(2) { T::one() } else { -T::one() };
-            for k in 0..n {
-                d[k] = sign * self.jt[k][i];
+            for (dk, col) in d.iter_mut().zip(self.jt.iter()).take(n) {
+                *dk = sign * col.get(i).copied().unwrap_or(T::zero());
             }
-        } else {
-            let a = &self.scaled_rows[c - 2 * n];
-            for k in 0..n {
-                d[k] = dot(&self.jt[k], a, n);
+        } else if let Some(a) = self.scaled_rows.get(c - 2 * n) {
+            for (dk, col) in d.iter_mut().zip(self.jt.iter()).take(n) {
+                *dk = dot(col, a, n);
             }
         }
     }
@@ -582,7 +598,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
         // Full scan, in id order (lowest id wins ties): bounds first, then rows; the same
         // choice as evaluating `violation` for every id, without a call per constraint.
         let mut best: Option<(ConstraintId, T)> = None;
-        let n = p.n;
+        let n = p.n.min(N);
         for i in 0..n {
             let w = self.sqrt_w[i];
             let flags = self.active_bounds[i] | self.ignored_bounds[i];
@@ -598,7 +614,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
                 best = Some(((2 * i + 1) as ConstraintId, upper));
             }
         }
-        for k in 0..p.m {
+        for k in 0..p.m.min(M) {
             let norm = self.row_norm[k];
             if self.active_rows[k] || self.ignored_rows[k] || !(norm > T::zero()) {
                 continue;
@@ -646,35 +662,52 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     /// Removes active constraint `l` (of `q`), restores R's triangle by Givens rotations on its
     /// rows (and the same on J's columns). Returns the new count.
     fn drop_constraint(&mut self, l: usize, q: usize, n: usize) -> usize {
+        // `l < q ≤ n ≤ N` by the caller; the `min`s say so to the compiler (no bounds checks).
+        let (n, q) = (n.min(N), q.min(n.min(N)));
+        if q == 0 {
+            return 0;
+        }
         for k in l..q - 1 {
-            self.active[k] = self.active[k + 1];
-            self.u[k] = self.u[k + 1];
-            for i in 0..q {
-                self.r[i][k] = self.r[i][k + 1];
+            if let (Some(&a), Some(&u)) = (self.active.get(k + 1), self.u.get(k + 1)) {
+                self.active[k] = a;
+                self.u[k] = u;
+            }
+            for row in self.r.iter_mut().take(q) {
+                if let Some(&v) = row.get(k + 1) {
+                    row[k] = v;
+                }
             }
         }
         let q = q - 1;
-        for i in 0..n {
-            self.r[i][q] = T::zero();
+        for row in self.r.iter_mut().take(n) {
+            if let Some(x) = row.get_mut(q) {
+                *x = T::zero();
+            }
         }
         for k in l..q {
-            let (a, b) = (self.r[k][k], self.r[k + 1][k]);
+            // Rows k and k + 1 of R, and columns k and k + 1 of J (k + 1 ≤ q < N).
+            let Ok([rk, rk1]) = self.r.get_disjoint_mut([k, k + 1]) else { continue };
+            let (Some(&a), Some(&b)) = (rk.get(k), rk1.get(k)) else { continue };
             if b == T::zero() {
                 continue;
             }
             let h = givens_norm(a, b);
             let (c, s) = (a / h, b / h);
-            self.r[k][k] = h;
-            self.r[k + 1][k] = T::zero();
-            for col in k + 1..q {
-                let (t1, t2) = (self.r[k][col], self.r[k + 1][col]);
-                self.r[k][col] = c * t1 + s * t2;
-                self.r[k + 1][col] = c * t2 - s * t1;
+            for (col, (t1, t2)) in rk.iter_mut().zip(rk1.iter_mut()).enumerate().take(q).skip(k) {
+                if col == k {
+                    *t1 = h;
+                    *t2 = T::zero();
+                } else {
+                    let (a1, a2) = (*t1, *t2);
+                    *t1 = c * a1 + s * a2;
+                    *t2 = c * a2 - s * a1;
+                }
             }
-            for i in 0..n {
-                let (t1, t2) = (self.jt[k][i], self.jt[k + 1][i]);
-                self.jt[k][i] = c * t1 + s * t2;
-                self.jt[k + 1][i] = c * t2 - s * t1;
+            let Ok([jk, jk1]) = self.jt.get_disjoint_mut([k, k + 1]) else { continue };
+            for (t1, t2) in jk.iter_mut().zip(jk1.iter_mut()).take(n) {
+                let (a1, a2) = (*t1, *t2);
+                *t1 = c * a1 + s * a2;
+                *t2 = c * a2 - s * a1;
             }
         }
         q
