@@ -89,7 +89,9 @@ impl core::error::Error for ModelError {}
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum IkError {
-    /// The target, the current configuration or the arm angle contains NaN or infinity.
+    /// The target, the current configuration or the arm angle contains NaN or infinity, or
+    /// finite numbers so large that the computation overflows (a target "rotation" with huge
+    /// entries).
     NonFiniteInput,
     /// The wrist centre is farther from the shoulder than the stretched arm reaches, or closer
     /// than the folded arm.

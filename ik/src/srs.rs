@@ -389,6 +389,11 @@ impl<'m, T: Real> SwivelSolver<'m, T> {
         for i in 0..ARM_DOF {
             q[i] = real::wrap_angle(arm.sign[i] * theta[i]);
         }
+        // A finite target whose numbers overflow the computation (a "rotation" with entries
+        // near f32::MAX, say) must not come back as a NaN configuration.
+        if !q.iter().all(|&x| real::is_finite(x)) {
+            return Err(IkError::NonFiniteInput);
+        }
         Ok(Solution { q, branch, within_limits: arm.within_limits(&q) })
     }
 
