@@ -14,6 +14,7 @@
 
 use nalgebra::Vector3;
 
+use crate::base::{SHIPPED_WHEELS, twist_of, wheels_for};
 use crate::bundle::{Bundle, BundleError, BundlePayload, PhaseParams};
 use crate::frames::{CommandFrame, CycleStatus, FRAME_OBSTACLES, Faults, ObstacleBox, SensorFrame};
 use crate::phase::{Phase, PhaseEvents, Side, gripper_closed, next_phase};
@@ -167,6 +168,8 @@ pub struct Controller<'a> {
     actions: LastActions,
     previous: Option<Previous>,
     last_command: CommandFrame,
+    /// Last cycle's filtered base twist `(vx, vy, ω)` (box task).
+    last_base: [f32; 3],
     cycle: u64,
 }
 
@@ -239,6 +242,7 @@ impl<'a> Controller<'a> {
             actions: LastActions::default(),
             previous: None,
             last_command: CommandFrame::default(),
+            last_base: [0.0; 3],
             cycle: 0,
         })
     }
@@ -261,6 +265,7 @@ impl<'a> Controller<'a> {
         self.actions = LastActions::default();
         self.previous = None;
         self.last_command = CommandFrame::default();
+        self.last_base = [0.0; 3];
         self.cycle = 0;
         self.filter.reset();
     }
@@ -442,12 +447,24 @@ impl<'a> Controller<'a> {
             q: frame.arm_q,
             qdot_ref,
             qdot_prev: self.last_command.arm_qdot,
-            base_ref: None,
-            base_prev: [0.0; 3],
+            // The wheels move the whole robot relative to the obstacles: the filter constrains
+            // their twist too (box task), and the command is rebuilt from the safe twist.
+            base_ref: self.wheel_policy.is_some().then(|| twist_of(&SHIPPED_WHEELS, &self.wheels)),
+            base_prev: self.last_base,
             obstacles: obstacles.get(..count).unwrap_or(&[]),
             held,
         };
         let out = self.filter.filter(&input);
+        let wheels = match input.base_ref {
+            // Unchanged by the filter: the policy's own command, bit for bit.
+            Some(proposed) if proposed == out.base => self.wheels,
+            Some(_) => {
+                let [s0, s1, s2, s3, ..] = frame.wheels;
+                wheels_for(&SHIPPED_WHEELS, &out.base, &[s0, s1, s2, s3])
+            }
+            None => self.wheels,
+        };
+        self.last_base = out.base;
         let r = out.report;
         if r.outcome != FilterOutcome::Solved {
             faults = faults.union(Faults::FILTER_FALLBACK);
@@ -459,7 +476,7 @@ impl<'a> Controller<'a> {
             sequence: frame.sequence,
             arm_q_target: frame.arm_q,
             arm_qdot: out.qdot,
-            wheels: self.wheels,
+            wheels,
             gripper_closed: self.state.map(|s| s.gripper_closed),
             status: CycleStatus {
                 phases: self.state.map(|s| s.phase.code()),
@@ -493,6 +510,7 @@ impl<'a> Controller<'a> {
             command.arm_q_target = frame.arm_q;
         }
         command.arm_qdot = [[0.0; ARM_DOF]; 2];
+        self.last_base = [0.0; 3];
         for (k, w) in command.wheels.iter_mut().enumerate() {
             // Keep the steer angles, stop the wheels.
             if k >= 4 {

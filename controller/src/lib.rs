@@ -3,6 +3,7 @@
 //! `#![no_std]`, no allocation, no clock, no global state: [`Controller::step`] is the control
 //! cycle of `../shared/DESIGN.md`, one bounded, deterministic cycle per sensor frame.
 //!
+//! - [`base`]: the wheeled base: wheel command ⇄ base twist for the safety filter;
 //! - [`bundle`]: the policy bundle (format, checks with located errors, writer);
 //! - [`frames`]: the sensor and command frames, fault bits, wire sizes;
 //! - [`controller`]: [`Controller`]: validation → observations → policies or IK → safety
@@ -23,6 +24,7 @@
 )]
 #![warn(missing_docs)]
 
+pub mod base;
 pub mod bundle;
 pub mod controller;
 pub mod frames;

@@ -1,8 +1,10 @@
 //! `Controller::step`: input validation and its fault codes, decimation, the IK hand-over in
 //! closed loop, the golden determinism hash over 10,000 cycles, and garbage frames.
 
+use marc_controller::base::{SHIPPED_WHEELS, twist_of};
 use marc_controller::frames::{FRAME_OBSTACLES, Faults, SensorFrame};
 use marc_controller::phase::{Phase, Side};
+use marc_controller::safety::FilterConfig;
 use marc_controller::selftest;
 use marc_controller::task::TaskId;
 use marc_controller::{CommandFrame, Controller};
@@ -152,7 +154,7 @@ fn the_ik_phase_brings_the_fingertips_to_the_object_then_closes() {
 /// The committed hashes of 10,000 cycles: if the controller's arithmetic changes, these change
 /// (and must be re-committed deliberately). The firmware example computes the same on the
 /// Cortex-M4F.
-const GOLDEN_HASHES: [u64; 2] = [0xc6d8_80d0_0ac0_cb4c, 0x0c86_8c63_3012_6716];
+const GOLDEN_HASHES: [u64; 2] = [0xc6d8_80d0_0ac0_cb4c, 0xe9f4_8ecf_8bf8_dcfe];
 
 #[test]
 fn golden_10k_cycle_hash() {
@@ -162,6 +164,7 @@ fn golden_10k_cycle_hash() {
         let mut c = controller(bytes);
         // What the run exercised (so the hash covers the paths that matter).
         let (mut faulted, mut phases, mut interventions, mut decisions) = (Vec::new(), [0u32; 11], 0, 0);
+        let mut fastest_base = [0.0f32; 3];
         *h = selftest::run_observed(&mut c, &arm, 10_000, 10_000, |k, cmd| {
             if cmd.status.faults.forces_hold() {
                 faulted.push(k);
@@ -169,7 +172,20 @@ fn golden_10k_cycle_hash() {
             phases[cmd.status.phases[0] as usize] += 1;
             interventions += cmd.status.intervened as u32;
             decisions += cmd.status.policy_step as u32;
+            let twist = twist_of(&SHIPPED_WHEELS, &cmd.wheels);
+            for (f, v) in fastest_base.iter_mut().zip(twist) {
+                *f = f.max(v.abs());
+            }
         });
+        // The wheels go through the safety filter: the base twist never exceeds its speed box
+        // (0.5 m/s, 0.5 m/s, 1 rad/s), though the policy asks for up to 1.5 m/s.
+        let bound = FilterConfig::<f32>::default_100hz().base_speed;
+        for (f, b) in fastest_base.iter().zip(bound) {
+            assert!(*f <= b * 1.001, "base twist {fastest_base:?} beyond {bound:?}");
+        }
+        if c.task() == TaskId::BoxTransport {
+            assert!(fastest_base[0] > 0.1, "the base moved: {fastest_base:?}");
+        }
         assert_eq!(
             faulted,
             vec![selftest::NAN_CYCLE, selftest::REPEAT_CYCLE],

@@ -127,3 +127,23 @@ fn gripper_capsule_contains_the_gripper_and_fingers() {
         assert!(corners_checked >= 72, "{corners_checked}");
     }
 }
+
+/// The controller's `const` wheel layout (for the base twist it filters) is the URDF's.
+#[test]
+fn wheel_specs_match_the_urdf() {
+    use marc_controller::base::SHIPPED_WHEELS;
+    use marc_sim::robot::WheelCorner;
+    let robot = load_shipped().expect("shipped URDF");
+    for (corner, spec) in WheelCorner::ALL.into_iter().zip(SHIPPED_WHEELS.iter()) {
+        let w = robot.wheel(corner);
+        let [x, y, _] = w.steer_frame.xyz;
+        assert!(
+            (spec.position[0] - x).abs() < TOL && (spec.position[1] - y).abs() < TOL,
+            "{corner:?}: {spec:?} vs ({x}, {y})"
+        );
+        assert!((spec.radius - w.radius).abs() < TOL, "{corner:?} radius");
+        assert!((spec.steer_limit - w.steer.limits.upper).abs() < TOL, "{corner:?} steer limit");
+        assert!((-spec.steer_limit - w.steer.limits.lower).abs() < TOL, "{corner:?} steer limit");
+        assert!((spec.speed_limit - w.drive.limits.velocity).abs() < TOL, "{corner:?} speed limit");
+    }
+}
