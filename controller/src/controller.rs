@@ -273,14 +273,22 @@ impl<'a> Controller<'a> {
     /// One control cycle.
     pub fn step(&mut self, frame: &SensorFrame) -> CommandFrame {
         let faults = self.validate(frame);
+        // A frame that is in order and finite becomes the reference for the next one even when
+        // it is refused for a jump (its time or an object moved too far): the hold lasts one
+        // cycle and the stream re-anchors, instead of every later frame jumping from a stale
+        // reference forever.
+        let in_order =
+            Faults::NON_FINITE_INPUT.union(Faults::SEQUENCE_NOT_INCREASING).union(Faults::STALE_TIMESTAMP);
+        if !faults.contains(in_order) {
+            self.previous = Some(Previous {
+                sequence: frame.sequence,
+                timestamp_us: frame.timestamp_us,
+                objects: frame.objects.map(|o| o.position),
+            });
+        }
         if faults.forces_hold() {
             return self.hold(frame, faults);
         }
-        self.previous = Some(Previous {
-            sequence: frame.sequence,
-            timestamp_us: frame.timestamp_us,
-            objects: frame.objects.map(|o| o.position),
-        });
         let mut faults = faults;
         let dt = self.dt;
         // Forward kinematics: fingertip, palm and link-7 poses of both arms.

@@ -88,10 +88,14 @@ fn assert_hold(edit: impl Fn(&mut SensorFrame, &SensorFrame), fault: Faults) {
     assert_eq!(cmd.arm_qdot, [[0.0; 7]; 2], "hold commands no motion");
     assert_eq!(cmd.status.filter_outcome, 4);
     assert!(cmd.arm_q_target.iter().flatten().all(|x| x.is_finite()), "never a NaN target");
-    // The next good frame is accepted again (input faults do not latch).
+    // The next good frame is accepted again (input faults do not latch). A jump re-anchors
+    // the stream: the next frame follows the jumped one.
     let mut after = next;
-    after.sequence += 2;
-    after.timestamp_us += 10_000;
+    after.sequence = next.sequence.max(bad.sequence) + 1;
+    after.timestamp_us = next.timestamp_us.max(bad.timestamp_us) + 10_000;
+    if fault == Faults::OBJECT_JUMP {
+        after.objects = bad.objects;
+    }
     let cmd = c.step(&after);
     assert_eq!(cmd.status.faults, Faults::NONE, "after {fault:?}: {:?}", cmd.status);
 }
@@ -116,6 +120,37 @@ fn bad_frames_give_the_hold_command_and_their_fault() {
         },
         Faults::SEQUENCE_NOT_INCREASING.union(Faults::NON_FINITE_INPUT),
     );
+}
+
+#[test]
+fn after_a_jump_the_stream_re_anchors() {
+    let mut c = controller(GOLDEN_TWO_ARM);
+    let mut f = selftest::first_frame(c.task(), &left());
+    assert!(c.step(&f).status.faults.is_empty());
+    // 200 ms of lost frames: one held cycle, then the stream goes on from the new time.
+    f.sequence += 20;
+    f.timestamp_us += 200_000;
+    assert_eq!(c.step(&f).status.faults, Faults::TIMESTAMP_JUMP);
+    f.sequence += 1;
+    f.timestamp_us += 10_000;
+    assert_eq!(c.step(&f).status.faults, Faults::NONE);
+    // An object that really moved (put down elsewhere): held once, then accepted.
+    f.sequence += 1;
+    f.timestamp_us += 10_000;
+    f.objects[1].position[1] += 0.3;
+    assert_eq!(c.step(&f).status.faults, Faults::OBJECT_JUMP);
+    f.sequence += 1;
+    f.timestamp_us += 10_000;
+    assert_eq!(c.step(&f).status.faults, Faults::NONE);
+    // A stale or out-of-order frame does not move the reference.
+    let good = f;
+    f.timestamp_us -= 5_000;
+    f.sequence += 1;
+    assert_eq!(c.step(&f).status.faults, Faults::STALE_TIMESTAMP);
+    let mut next = good;
+    next.sequence += 2;
+    next.timestamp_us += 10_000;
+    assert_eq!(c.step(&next).status.faults, Faults::NONE);
 }
 
 #[test]
