@@ -291,11 +291,11 @@ impl<'a> Controller<'a> {
         }
         let mut faults = faults;
         let dt = self.dt;
-        // Forward kinematics: fingertip, palm and link-7 poses of both arms.
-        let tips =
-            Side::ALL.map(|s| s.of(self.filter.arms()).forward(s.of(&frame.arm_q), ToolFrame::Fingertips));
-        let palms = Side::ALL.map(|s| s.of(self.filter.arms()).forward(s.of(&frame.arm_q), ToolFrame::Palm));
-        let link7 = Side::ALL.map(|s| *s.of(self.filter.arms()).frames(s.of(&frame.arm_q)).link(Link::L7));
+        // Forward kinematics, once per arm: fingertip, palm and link-7 poses.
+        let frames = Side::ALL.map(|s| s.of(self.filter.arms()).frames(s.of(&frame.arm_q)));
+        let tips = frames.each_ref().map(|f| f.tool(ToolFrame::Fingertips));
+        let palms = frames.each_ref().map(|f| f.tool(ToolFrame::Palm));
+        let link7 = frames.each_ref().map(|f| *f.link(Link::L7));
         // Phase machine: events from this frame, transitions from the phases as they were.
         let before = self.state.map(|s| s.phase);
         for side in Side::ALL {
