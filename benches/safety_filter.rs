@@ -1,7 +1,8 @@
 //! Safety-filter benchmarks: the whole filter per cycle (geometry + QP assembly + solve) for a
 //! typical and a crowded state, the QP solve alone, and clarabel on the same QPs.
 //!
-//! Run: `cargo bench --bench safety_filter` (add `-- --quick` for a shorter run).
+//! Run: `cargo bench --bench safety_filter` (add `-- --quick` for a shorter run). Instruction
+//! counts of the crowded case: `bash benches/instructions.sh --filter`.
 
 use std::hint::black_box;
 
@@ -199,6 +200,31 @@ fn main() {
         crowded.len(),
         mean_rows(&crowded)
     );
+    if let Ok(spec) = std::env::var("MARC_COUNT") {
+        // `part:cycles` on the crowded set, then exit: for callgrind instruction counts
+        // (`benches/instructions.sh --filter`).
+        let (part, n) = spec.split_once(':').unwrap_or((spec.as_str(), "0"));
+        let n: usize = n.parse().unwrap_or(0);
+        let mut f = filter();
+        let mut solver = QpSolver::<f64, MAX_VARS, MAX_PAIRS>::default();
+        for k in 0..n {
+            let i = &crowded[k % crowded.len()];
+            let input = arm_input(i.q, i.qdot_ref, i.held, &obs);
+            match part {
+                "solve" => {
+                    black_box(solver.solve(black_box(&i.problem), &[]));
+                }
+                "assembly" => {
+                    black_box(f.build_problem(black_box(&input)).is_ok());
+                }
+                _ => {
+                    f.reset();
+                    black_box(f.filter(black_box(&input)));
+                }
+            }
+        }
+        return;
+    }
     let mut solver = QpSolver::<f64, MAX_VARS, MAX_PAIRS>::default();
     for (name, set) in [("typical", &typical), ("crowded", &crowded)] {
         let iters: Vec<u32> = set.iter().map(|i| solver.solve(&i.problem, &[]).iterations).collect();
