@@ -170,6 +170,9 @@ pub struct Controller<'a> {
     last_command: CommandFrame,
     /// Last cycle's filtered base twist `(vx, vy, ω)` (box task).
     last_base: [f32; 3],
+    /// Each arm's held object as a capsule in its link-7 frame (constant: the fingertip frame
+    /// is fixed in link 7), used while the arm holds it.
+    held: [Option<Capsule<f32>>; 2],
     cycle: u64,
 }
 
@@ -210,6 +213,10 @@ impl<'a> Controller<'a> {
         config.joint_acceleration = [f.joint_acceleration_rad_s2.unwrap_or(f32::INFINITY); ARM_DOF];
         config.max_iterations = f.max_iterations as u32;
         config.validate().map_err(ControllerError::Filter)?;
+        let held = [(Side::Left, &left), (Side::Right, &right)].map(|(side, arm)| {
+            let f = arm.frames(&[0.0; ARM_DOF]);
+            held_capsule(payload.task, side, &(f.link(Link::L7).inverse() * f.tool(ToolFrame::Fingertips)))
+        });
         let record = |role: AgentRole| payload.agents.iter().find(|a| a.role == role);
         let missing = ControllerError::Bundle(BundleError::WrongAgents {
             task: payload.task,
@@ -243,6 +250,7 @@ impl<'a> Controller<'a> {
             previous: None,
             last_command: CommandFrame::default(),
             last_base: [0.0; 3],
+            held,
             cycle: 0,
         })
     }
@@ -295,7 +303,6 @@ impl<'a> Controller<'a> {
         let frames = Side::ALL.map(|s| s.of(self.filter.arms()).frames(s.of(&frame.arm_q)));
         let tips = frames.each_ref().map(|f| f.tool(ToolFrame::Fingertips));
         let palms = frames.each_ref().map(|f| f.tool(ToolFrame::Palm));
-        let link7 = frames.each_ref().map(|f| *f.link(Link::L7));
         // Phase machine: events from this frame, transitions from the phases as they were.
         let before = self.state.map(|s| s.phase);
         for side in Side::ALL {
@@ -444,12 +451,7 @@ impl<'a> Controller<'a> {
         let held = Side::ALL.map(|side| {
             let st = side.of(&self.state);
             // Near a surface on purpose (placing, releasing) the object may touch it.
-            if st.phase.holds() && st.phase != Phase::Place {
-                let tip_in_l7 = side.of(&link7).inverse() * side.of(&tips);
-                held_capsule(self.task, side, &tip_in_l7)
-            } else {
-                None
-            }
+            if st.phase.holds() && st.phase != Phase::Place { *side.of(&self.held) } else { None }
         });
         let input = FilterInput {
             q: frame.arm_q,
