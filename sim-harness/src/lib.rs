@@ -13,6 +13,16 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod render;
+pub mod env;
+mod error;
+pub mod expert;
+pub mod outcome;
 pub mod robot;
+pub mod physics;
+pub mod rng;
+pub mod scene;
+pub mod world;
 
+pub use error::Error;
 pub use robot::{RobotDescription, RobotError};

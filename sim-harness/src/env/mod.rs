@@ -1,0 +1,477 @@
+//! The four tasks as multi-agent environments for training (paper section 4):
+//! [`TaskEnv::reset`] gives each agent its observation, [`TaskEnv::step`] applies one decision
+//! step (0.1 s) of all agents' actions and returns observations, per-agent rewards (Eq. 6-11,
+//! [`rewards`]), done flags and what happened ([`StepInfo`]).
+//!
+//! As in the paper's training, the analytic IK is not run: when an arm meets the hand-over
+//! condition (the controller's [`ready_for_ik`]: within 0.10 m and aligned) its grasp is granted
+//! at once, and when it brings a held object within 0.10 m of its target the placement is
+//! granted. Observations are built by the controller's own builder from f32 data in the base
+//! frame, with the controller's f32 arm models, so training sees the bytes deployment sees.
+//!
+//! Agents are in the task's bundle order ([`TaskId::agents`]): left, right; or wheels, left,
+//! right. Actions are physical: an arm's joint increments (rad per decision step, clipped to
+//! the joint speed limits), the wheels' steer angles (rad) and wheel speeds (rad/s).
+
+pub mod rewards;
+
+use std::sync::Arc;
+
+use marc_controller::RobotArms;
+use marc_controller::bundle::PhaseParams;
+use marc_controller::task::observation::{
+    LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of,
+};
+use marc_controller::task::predicates::ready_for_ik;
+use marc_controller::task::{AgentRole, MAX_AGENTS, OBS_DIM, TaskId, WHEEL_ACTION_DIM};
+use marc_ik::{ARM_DOF, Pose, ToolFrame};
+use nalgebra::{Matrix3, Point3, Vector3};
+
+use crate::world::{Command, Fidelity, RobotGeometry, World};
+use rewards::{ArmTerms, BoxTerms};
+
+/// One decision step, s (the paper's 25 substeps of 1/240 s).
+pub const DECISION_DT_S: f64 = 0.1;
+/// The plate's placement needs its yaw within this of the target's, rad.
+pub const PLATE_YAW_TOLERANCE_RAD: f64 = 0.15;
+
+/// Observations of all agents (only the first `agents` rows are meaningful).
+pub type Observations = [[f32; OBS_DIM]; MAX_AGENTS];
+
+/// What happened in a step, and so far in the episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepInfo {
+    /// Each arm holds or has held its object (tasks 1-3; task 3's right: it received the bolt).
+    pub picked: [bool; 2],
+    /// Each arm's placement is done (task 3's left: the hand-over is done).
+    pub placed: [bool; 2],
+    /// Task 3: the bolt went from the left gripper to the right one.
+    pub handed_over: bool,
+    /// Task 4: both grippers reached their handles (the lift condition).
+    pub lifted: bool,
+    /// Self-collision pairs touching at the end of this step.
+    pub self_collisions: u32,
+    /// Arms touching an object they do not hold or a fixed body at the end of this step.
+    pub object_collisions: [bool; 2],
+    /// The base touched the box or a fixed body (task 4).
+    pub base_collision: bool,
+    /// Decision steps done in the episode.
+    pub steps: u32,
+}
+
+/// The result of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutcome {
+    /// Each agent's next observation.
+    pub observations: Observations,
+    /// Each agent's reward.
+    pub rewards: [f32; MAX_AGENTS],
+    /// Each agent's part is over (its job is done, or the episode ended).
+    pub done: [bool; MAX_AGENTS],
+    /// The episode is over (all done, or the step limit).
+    pub episode_done: bool,
+    /// What happened.
+    pub info: StepInfo,
+}
+
+/// A task environment.
+#[derive(Clone, Debug)]
+pub struct TaskEnv {
+    task: TaskId,
+    world: World,
+    arms32: Arc<RobotArms<f32>>,
+    params: PhaseParams,
+    info: StepInfo,
+    last: LastActions,
+    agent_done: [bool; MAX_AGENTS],
+    max_steps: u32,
+}
+
+/// The object (index into the scene's objects) in observation slot `slot`.
+fn object_of_slot(world: &World, slot: usize) -> Option<usize> {
+    world.scene().objects.iter().position(|o| o.slot == slot)
+}
+
+/// Rotation angle of `r`, rad in [0, π].
+fn rotation_angle(r: &Matrix3<f64>) -> f64 {
+    ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0).acos()
+}
+
+fn unit(v: Vector3<f64>) -> Vector3<f64> {
+    let n = v.norm();
+    if n > 1e-12 { v / n } else { Vector3::zeros() }
+}
+
+fn p3(v: &Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+impl TaskEnv {
+    /// A new environment for `world`'s task (the episode length is the paper's).
+    pub fn new(world: World) -> Result<Self, crate::Error> {
+        let task = world.scene().task;
+        let arms32 = Arc::new(RobotArms::shipped().map_err(crate::Error::ArmModel)?);
+        Ok(TaskEnv {
+            task,
+            world,
+            arms32,
+            params: PhaseParams::DEFAULT,
+            info: StepInfo::default(),
+            last: LastActions::default(),
+            agent_done: [false; MAX_AGENTS],
+            max_steps: task.episode_steps(),
+        })
+    }
+
+    /// Loads the shipped robot and the task's shipped scene.
+    pub fn shipped(task: TaskId, fidelity: Fidelity) -> Result<Self, crate::Error> {
+        let robot = crate::robot::load_shipped()?;
+        let geometry = Arc::new(RobotGeometry::from_description(&robot)?);
+        let scene = Arc::new(crate::scene::load_shipped(task)?);
+        TaskEnv::new(World::new(scene, geometry, fidelity))
+    }
+
+    /// The task.
+    pub fn task(&self) -> TaskId {
+        self.task
+    }
+    /// Number of agents.
+    pub fn agents(&self) -> usize {
+        self.task.agents().len()
+    }
+    /// The world (for pictures and checks).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+    /// Decision steps per episode.
+    pub fn max_steps(&self) -> u32 {
+        self.max_steps
+    }
+    /// Episode facts so far.
+    pub fn info(&self) -> &StepInfo {
+        &self.info
+    }
+
+    /// Starts an episode with the objects randomised from `seed`.
+    pub fn reset(&mut self, seed: u64) -> Observations {
+        self.world.reset(seed);
+        self.info = StepInfo::default();
+        self.last = LastActions::default();
+        self.agent_done = [false; MAX_AGENTS];
+        self.observations()
+    }
+
+    /// The arm index (0 left, 1 right) of agent `k`, or `None` for the wheels.
+    fn arm_of_agent(&self, k: usize) -> Option<usize> {
+        match self.task.agents().get(k) {
+            Some(AgentRole::LeftArm) => Some(0),
+            Some(AgentRole::RightArm) => Some(1),
+            _ => None,
+        }
+    }
+
+    fn agent_of_arm(&self, arm: usize) -> usize {
+        let role = if arm == 0 { AgentRole::LeftArm } else { AgentRole::RightArm };
+        self.task.agents().iter().position(|r| *r == role).unwrap_or(arm)
+    }
+
+    /// The observation inputs in the base frame, f32, as a sensor frame would carry them.
+    pub fn observation_inputs(&self) -> ObservationInputs {
+        let w = &self.world;
+        let to_base = w.base_pose().inverse();
+        let arm_q = w.robot().arm_q.map(|q| q.map(|v| v as f32));
+        let models = [&self.arms32.left, &self.arms32.right];
+        let grippers = [0, 1].map(|a| {
+            let t = models[a].forward(&arm_q[a], ToolFrame::Fingertips);
+            let v = t.translation.vector;
+            PoseObs { position: [v.x, v.y, v.z], rotation: quaternion_of(t.rotation.matrix()) }
+        });
+        let objects = [0, 1].map(|slot| match object_of_slot(w, slot) {
+            Some(i) => {
+                let p = to_base * w.objects()[i].pose;
+                let r = p.rotation.matrix().map(|x| x as f32);
+                PoseObs { position: p3(&p.translation.vector), rotation: quaternion_of(&r) }
+            }
+            None => PoseObs::default(),
+        });
+        let targets = [0, 1].map(|slot| match w.target_position(slot) {
+            Some(p) => p3(&(to_base * p).coords),
+            None => [0.0; 3],
+        });
+        let mut wheels = [0.0f32; WHEEL_ACTION_DIM];
+        for k in 0..4 {
+            wheels[k] = w.robot().steer[k] as f32;
+            wheels[4 + k] = w.robot().wheel_speed[k] as f32;
+        }
+        let holding = [0, 1].map(|a| w.held_by(a).is_some());
+        ObservationInputs { arm_q, wheels, grippers, objects, targets, actions: self.last, holding }
+    }
+
+    /// Every agent's observation now.
+    pub fn observations(&self) -> Observations {
+        let inputs = self.observation_inputs();
+        let mut out = [[0.0f32; OBS_DIM]; MAX_AGENTS];
+        for (o, role) in out.iter_mut().zip(self.task.agents()) {
+            *o = build_observation(*role, &inputs);
+        }
+        out
+    }
+
+    /// The object arm `arm` works on now and the point it goes to: (object index, its grasp
+    /// or target point, world).
+    fn own_object(&self, arm: usize) -> Option<usize> {
+        match self.task {
+            TaskId::BoltPickPlace | TaskId::BeamPlate => object_of_slot(&self.world, arm),
+            TaskId::BoltHandover => object_of_slot(&self.world, 0),
+            TaskId::BoxTransport => object_of_slot(&self.world, 0),
+        }
+    }
+
+    fn target_point(&self, slot: usize) -> Point3<f64> {
+        self.world.target_position(slot).unwrap_or(Point3::origin())
+    }
+
+    /// Applies one decision step of `actions` (one slice per agent, bundle order; missing
+    /// or short slices count as zeros, non-finite entries as zero).
+    pub fn step(&mut self, actions: &[&[f32]]) -> StepOutcome {
+        let mut command = *self.world.command();
+        let mut last = self.last;
+        for k in 0..self.agents() {
+            let a = actions.get(k).copied().unwrap_or(&[]);
+            let value = |j: usize| a.get(j).copied().filter(|v| v.is_finite()).unwrap_or(0.0);
+            match self.arm_of_agent(k) {
+                Some(arm) if !self.agent_done[k] => {
+                    let vmax = *self.world.geometry().arms()[arm].speed_limits();
+                    let mut inc = [0.0f32; ARM_DOF];
+                    for j in 0..ARM_DOF {
+                        let limit = (vmax[j] * DECISION_DT_S) as f32;
+                        inc[j] = value(j).clamp(-limit, limit);
+                        command.arm_q_target[arm][j] = self.world.robot().arm_q[arm][j] + inc[j] as f64;
+                    }
+                    if arm == 0 { last.left = inc } else { last.right = inc }
+                }
+                Some(arm) => {
+                    command.arm_q_target[arm] = self.world.robot().arm_q[arm];
+                    if arm == 0 { last.left = [0.0; ARM_DOF] } else { last.right = [0.0; ARM_DOF] }
+                }
+                None => {
+                    let mut wheels = [0.0f32; WHEEL_ACTION_DIM];
+                    if !self.agent_done[k] {
+                        for (j, w) in wheels.iter_mut().enumerate() {
+                            *w = value(j);
+                        }
+                    }
+                    command.wheels = wheels.map(f64::from);
+                    last.wheels = wheels;
+                }
+            }
+        }
+        for arm in 0..2 {
+            command.gripper_closed[arm] = self.world.held_by(arm).is_some();
+        }
+        self.last = last;
+        let box_before = self.own_object(0).map(|i| self.world.objects()[i].pose.translation.vector);
+        self.world.set_command(command);
+        self.world.advance(DECISION_DT_S);
+        self.info.steps += 1;
+
+        let contacts = self.world.contacts();
+        self.info.self_collisions = contacts.self_pairs;
+        self.info.object_collisions = contacts.arm_object;
+        self.info.base_collision = contacts.base_object;
+        let rewards = match self.task {
+            TaskId::BoxTransport => self.box_rewards(box_before),
+            _ => self.arm_rewards(),
+        };
+        let out_of_time = self.info.steps >= self.max_steps;
+        let n = self.agents();
+        let episode_done = out_of_time || self.agent_done.iter().take(n).all(|d| *d);
+        let mut done = self.agent_done;
+        if episode_done {
+            done = [true; MAX_AGENTS];
+        }
+        StepOutcome { observations: self.observations(), rewards, done, episode_done, info: self.info }
+    }
+
+    /// The grasp is granted when the arm is ready for IK on the object's grasp point.
+    fn try_grasp(&mut self, arm: usize, object: usize) -> bool {
+        let w = &self.world;
+        let tip = w.tools().fingertips[arm].translation.vector;
+        let palm = w.tools().palms[arm].translation.vector;
+        let grasp = w.objects()[object].pose.translation.vector;
+        let ok = ready_for_ik(
+            &p3(&palm),
+            &p3(&tip),
+            &p3(&grasp),
+            self.params.handover_distance_m,
+            self.params.alignment_tolerance_m,
+        );
+        if ok {
+            self.world.grant_grasp(arm, object);
+        }
+        ok
+    }
+
+    fn arm_rewards(&mut self) -> [f32; MAX_AGENTS] {
+        let c = self.world.contacts();
+        let tips = self.world.tools().fingertips.map(|t| t.translation.vector);
+        let palms = self.world.tools().palms.map(|t| t.translation.vector);
+        let mut terms = [ArmTerms::default(); 2];
+        for arm in 0..2 {
+            terms[arm].self_collision = c.self_collision();
+            terms[arm].object_collision = c.arm_object[arm];
+        }
+        // Grants first (this step's r_O and r_T), then the distances of the new state.
+        for arm in 0..2 {
+            if self.agent_done[self.agent_of_arm(arm)] {
+                continue;
+            }
+            let Some(object) = self.own_object(arm) else { continue };
+            let holds = self.world.held_by(arm) == Some(object);
+            match (self.task, arm, holds) {
+                (TaskId::BoltHandover, 1, false) => {
+                    // The right arm receives the bolt from the left gripper.
+                    if self.world.held_by(0) == Some(object) && self.try_grasp(1, object) {
+                        self.world.release(0, object);
+                        self.info.picked[1] = true;
+                        self.info.handed_over = true;
+                        self.info.placed[0] = true;
+                        terms[1].picked_now = true;
+                        terms[0].placed_now = true;
+                        let left = self.agent_of_arm(0);
+                        self.agent_done[left] = true;
+                    }
+                }
+                (_, _, false) => {
+                    let may_pick = !(self.task == TaskId::BoltHandover && self.info.picked[0]);
+                    if may_pick && self.try_grasp(arm, object) {
+                        self.info.picked[arm] = true;
+                        terms[arm].picked_now = true;
+                    }
+                }
+                (TaskId::BoltHandover, 0, true) => {}
+                (_, _, true) => {
+                    let slot = if self.task == TaskId::BoltHandover { 1 } else { arm };
+                    let target = self.target_point(slot);
+                    let pos = self.world.objects()[object].pose.translation.vector;
+                    let near = (pos - target.coords).norm() < f64::from(self.params.handover_distance_m);
+                    let yaw_ok = self.task != TaskId::BeamPlate
+                        || arm != 0
+                        || self.plate_yaw_error() < PLATE_YAW_TOLERANCE_RAD;
+                    // The bolt goes into the plate's hole: the plate must be there first.
+                    let order_ok = self.task != TaskId::BeamPlate || arm != 1 || self.info.placed[0];
+                    if near && yaw_ok && order_ok {
+                        let yaw = self.world.scene().target_in_slot(slot).map_or(0.0, |t| t.yaw);
+                        self.world.grant_place(object, crate::scene::pose_xyz_yaw(target.coords.into(), yaw));
+                        self.info.placed[arm] = true;
+                        terms[arm].placed_now = true;
+                        let agent = self.agent_of_arm(arm);
+                        self.agent_done[agent] = true;
+                    }
+                }
+            }
+        }
+        for arm in 0..2 {
+            let Some(object) = self.own_object(arm) else { continue };
+            let holds = self.world.held_by(arm) == Some(object);
+            let obj = self.world.objects()[object].pose.translation.vector;
+            let t = &mut terms[arm];
+            if self.agent_done[self.agent_of_arm(arm)] {
+                continue;
+            }
+            let handover = self.task == TaskId::BoltHandover;
+            if !holds {
+                // Task 3's right arm: its "object" before the receipt is the left gripper.
+                let goal = if handover && arm == 1 { tips[0] } else { obj };
+                t.d_object = (tips[arm] - goal).norm();
+                t.alignment = unit(goal - tips[arm]).dot(&unit(tips[arm] - palms[arm]));
+            } else {
+                t.d_target = if handover && arm == 0 {
+                    (tips[0] - tips[1]).norm()
+                } else {
+                    let slot = if handover { 1 } else { arm };
+                    (obj - self.target_point(slot).coords).norm()
+                };
+            }
+            t.sixth = match self.task {
+                TaskId::BoltPickPlace if !holds => (tips[arm].z - obj.z).abs(),
+                TaskId::BeamPlate if arm == 0 => self.plate_yaw_error(),
+                TaskId::BoltHandover => unit(tips[0] - palms[0]).dot(&unit(palms[1] - tips[1])),
+                _ => 0.0,
+            };
+        }
+        let mut out = [0.0f32; MAX_AGENTS];
+        for arm in 0..2 {
+            let agent = self.agent_of_arm(arm);
+            let t = &terms[arm];
+            let r = match (self.task, arm) {
+                (TaskId::BoltPickPlace, _) => rewards::task1(t),
+                (TaskId::BeamPlate, _) => rewards::task2(t),
+                (_, 0) => rewards::task3_left(t),
+                _ => rewards::task3_right(t),
+            };
+            out[agent] = r as f32;
+        }
+        out
+    }
+
+    /// Task 2: the plate's rotation from its target orientation, rad.
+    fn plate_yaw_error(&self) -> f64 {
+        let Some(i) = object_of_slot(&self.world, 0) else { return 0.0 };
+        let yaw = self.world.scene().target_in_slot(0).map_or(0.0, |t| t.yaw);
+        let target = crate::scene::pose_xyz_yaw([0.0; 3], yaw);
+        rotation_angle(&(target.rotation.inverse() * self.world.objects()[i].pose.rotation).into_inner())
+    }
+
+    fn box_rewards(&mut self, box_before: Option<Vector3<f64>>) -> [f32; MAX_AGENTS] {
+        let c = self.world.contacts();
+        let tips = self.world.tools().fingertips.map(|t| t.translation.vector);
+        let d = [0, 1].map(|a| (tips[a] - self.target_point(a).coords).norm());
+        let moved = match (box_before, self.own_object(0)) {
+            (Some(b), Some(i)) => (self.world.objects()[i].pose.translation.vector - b).norm(),
+            _ => 0.0,
+        };
+        let reached = !self.info.lifted && d.iter().all(|&x| x < f64::from(self.params.handover_distance_m));
+        if reached {
+            self.info.lifted = true;
+            self.info.placed = [true; 2];
+            self.info.picked = [true; 2];
+            self.agent_done = [true; MAX_AGENTS];
+        }
+        let mut out = [0.0f32; MAX_AGENTS];
+        for (k, role) in self.task.agents().iter().enumerate() {
+            let d_target = match role {
+                AgentRole::LeftArm => d[0],
+                AgentRole::RightArm => d[1],
+                AgentRole::Wheels => 0.5 * (d[0] + d[1]),
+            };
+            let t = BoxTerms {
+                d_target,
+                self_collision: c.self_collision(),
+                box_moved: moved,
+                base_collision: c.base_object,
+                reached_now: reached,
+            };
+            out[k] = match role {
+                AgentRole::Wheels => rewards::task4_wheels(&t),
+                _ => rewards::task4_arm(&t),
+            } as f32;
+        }
+        out
+    }
+
+    /// World pose of arm `arm`'s fingertip centre.
+    pub fn fingertip(&self, arm: usize) -> Pose<f64> {
+        self.world.tools().fingertips[arm]
+    }
+
+    /// Sets the world's command directly (scripted experts and tests).
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// The joint command that holds every joint where it is.
+    pub fn hold_command(&self) -> Command {
+        Command { arm_q_target: self.world.robot().arm_q, gripper_closed: [false; 2], wheels: [0.0; 8] }
+    }
+}

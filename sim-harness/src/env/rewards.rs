@@ -1,0 +1,198 @@
+//! The paper's reward functions, Eq. 6-11, as pure functions of per-step quantities, with the
+//! paper's coefficients.
+//!
+//! Readings where the paper is silent or inconsistent (each one a decision, written here once):
+//! - `d_O` is the distance from the fingertip centre to the object's grasp point until the arm
+//!   holds it (then 0); `d_T` the distance from the held object to its target while held (0
+//!   before the pick and after the placement).
+//! - `v_og · v_gb` is the cosine between tip→object and palm→tip (unit vectors), before the
+//!   pick; 0 once holding.
+//! - `h_g` (task 1) is not defined in the paper: we use the fingertip's height error relative
+//!   to the object's grasp point before the pick, |z_tip − z_object| (m).
+//! - Task 2 prints `− φ6 v_o` with φ6 = −0.1, which would reward orientation error; we use the
+//!   penalty −0.1 v_o, with v_o the plate's rotation angle from its target orientation (rad).
+//! - Task 3's `v_gl · v_gr` uses the left gripper's approach axis (palm→tip) and the right
+//!   gripper's reversed axis (tip→palm): grippers that face each other for the hand-over score
+//!   +1, which is what +φ6 is meant to reward.
+//! - Task 4's `d_T` for the wheel agent is the mean of both arms' distances to their handles;
+//!   `d_{o,o'}` is how far the box moved during the step (m).
+
+/// Coefficients of Eq. 6 (task 1).
+pub const TASK1_PHI: [f64; 6] = [0.2, 0.2, 0.1, 1.0, 1.0, 0.2];
+/// Coefficients of Eq. 7 (task 2; φ6 as a penalty, see the module docs).
+pub const TASK2_PHI: [f64; 6] = [0.2, 0.2, 0.1, 1.0, 1.0, 0.1];
+/// Coefficients of Eq. 8-9 (task 3).
+pub const TASK3_PHI: [f64; 6] = [0.2, 0.2, 0.1, 1.0, 1.0, 0.1];
+/// Coefficients of Eq. 10-11 (task 4): φ1..φ4.
+pub const TASK4_PHI: [f64; 4] = [0.1, 0.5, 0.05, 1.0];
+
+/// What an arm's reward in tasks 1-3 is computed from.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ArmTerms {
+    /// `d_O`, m.
+    pub d_object: f64,
+    /// `d_T`, m.
+    pub d_target: f64,
+    /// `v_og · v_gb` (cosine), or 0.
+    pub alignment: f64,
+    /// `c_s`: a self-collision this step.
+    pub self_collision: bool,
+    /// `c_o`: this arm touched an object it does not hold or a fixed body.
+    pub object_collision: bool,
+    /// The task's sixth term: `h_g` (task 1, m), `v_o` (task 2, rad) or `v_gl · v_gr` (task 3).
+    pub sixth: f64,
+    /// `r_O`: the pick (or receipt) happened this step.
+    pub picked_now: bool,
+    /// `r_T`: the placement (or hand-over) happened this step.
+    pub placed_now: bool,
+}
+
+fn flag(b: bool) -> f64 {
+    if b { 1.0 } else { 0.0 }
+}
+
+/// Eq. 6: `−φ1 d_O − φ2 d_T + φ3 v_og·v_gb − φ4 c_s − φ5 c_o − φ6 h_g + r_O + r_T`.
+pub fn task1(t: &ArmTerms) -> f64 {
+    let p = TASK1_PHI;
+    -p[0] * t.d_object - p[1] * t.d_target + p[2] * t.alignment
+        - p[3] * flag(t.self_collision)
+        - p[4] * flag(t.object_collision)
+        - p[5] * t.sixth
+        + flag(t.picked_now)
+        + flag(t.placed_now)
+}
+
+/// Eq. 7 with the sign fix: `... − 0.1 v_o + r_O + r_T`.
+pub fn task2(t: &ArmTerms) -> f64 {
+    let p = TASK2_PHI;
+    -p[0] * t.d_object - p[1] * t.d_target + p[2] * t.alignment
+        - p[3] * flag(t.self_collision)
+        - p[4] * flag(t.object_collision)
+        - p[5] * t.sixth
+        + flag(t.picked_now)
+        + flag(t.placed_now)
+}
+
+/// Eq. 8 (left arm): `−φ1 d_O − φ2 d_T + φ3 v_og·v_gb − φ4 c_s − φ5 c_o + φ6 v_gl·v_gr + r_O + r_T`.
+pub fn task3_left(t: &ArmTerms) -> f64 {
+    let p = TASK3_PHI;
+    -p[0] * t.d_object - p[1] * t.d_target + p[2] * t.alignment
+        - p[3] * flag(t.self_collision)
+        - p[4] * flag(t.object_collision)
+        + p[5] * t.sixth
+        + flag(t.picked_now)
+        + flag(t.placed_now)
+}
+
+/// Eq. 9 (right arm): `−φ1 d_O − φ2 d_T + φ6 v_gl·v_gr − φ4 c_s − φ5 c_o + r_O + r_T` (no
+/// alignment term).
+pub fn task3_right(t: &ArmTerms) -> f64 {
+    let p = TASK3_PHI;
+    -p[0] * t.d_object - p[1] * t.d_target + p[5] * t.sixth
+        - p[3] * flag(t.self_collision)
+        - p[4] * flag(t.object_collision)
+        + flag(t.picked_now)
+        + flag(t.placed_now)
+}
+
+/// What task 4's rewards are computed from.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BoxTerms {
+    /// `d_T` of this agent, m.
+    pub d_target: f64,
+    /// `c_s`.
+    pub self_collision: bool,
+    /// `d_{o,o'}`: the box's displacement this step, m.
+    pub box_moved: f64,
+    /// `c_o` of the wheel agent: the base touched the box or a fixed body.
+    pub base_collision: bool,
+    /// `r_T`: both grippers reached their handles this step (the lift can start).
+    pub reached_now: bool,
+}
+
+/// Eq. 10 (each arm): `−φ1 d_T − φ2 c_s − φ3 d_{o,o'} + r_T`.
+pub fn task4_arm(t: &BoxTerms) -> f64 {
+    let p = TASK4_PHI;
+    -p[0] * t.d_target - p[1] * flag(t.self_collision) - p[2] * t.box_moved + flag(t.reached_now)
+}
+
+/// Eq. 11 (wheels): `−φ1 d_T − φ2 c_s − φ4 c_o + r_T`.
+pub fn task4_wheels(t: &BoxTerms) -> f64 {
+    let p = TASK4_PHI;
+    -p[0] * t.d_target - p[1] * flag(t.self_collision) - p[3] * flag(t.base_collision) + flag(t.reached_now)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64) {
+        assert!((a - b).abs() < 1e-12, "{a} != {b}");
+    }
+
+    #[test]
+    fn task1_terms_by_hand() {
+        let t = ArmTerms {
+            d_object: 0.30,
+            d_target: 0.0,
+            alignment: 0.5,
+            self_collision: false,
+            object_collision: true,
+            sixth: 0.10,
+            picked_now: false,
+            placed_now: false,
+        };
+        // −0.2·0.3 + 0.1·0.5 − 1 − 0.2·0.1 = −0.06 + 0.05 − 1 − 0.02
+        close(task1(&t), -1.03);
+        let t = ArmTerms {
+            d_object: 0.0,
+            d_target: 0.25,
+            picked_now: true,
+            self_collision: true,
+            ..Default::default()
+        };
+        // −0.2·0.25 − 1 + 1
+        close(task1(&t), -0.05);
+        let t = ArmTerms { placed_now: true, ..Default::default() };
+        close(task1(&t), 1.0);
+    }
+
+    #[test]
+    fn task2_penalises_orientation_error() {
+        let aligned = ArmTerms { d_object: 0.1, ..Default::default() };
+        let turned = ArmTerms { d_object: 0.1, sixth: 0.5, ..Default::default() };
+        close(task2(&aligned), -0.02);
+        // −0.02 − 0.1·0.5
+        close(task2(&turned), -0.07);
+        assert!(task2(&turned) < task2(&aligned));
+    }
+
+    #[test]
+    fn task3_rewards_facing_grippers_and_right_has_no_alignment_term() {
+        let t = ArmTerms { d_object: 0.2, d_target: 0.1, alignment: 1.0, sixth: 1.0, ..Default::default() };
+        // left: −0.04 − 0.02 + 0.1 + 0.1
+        close(task3_left(&t), 0.14);
+        // right: −0.04 − 0.02 + 0.1 (alignment ignored)
+        close(task3_right(&t), 0.04);
+        let r = ArmTerms { picked_now: true, placed_now: true, object_collision: true, ..Default::default() };
+        close(task3_right(&r), 1.0);
+    }
+
+    #[test]
+    fn task4_by_hand() {
+        let t = BoxTerms {
+            d_target: 0.4,
+            self_collision: true,
+            box_moved: 0.02,
+            base_collision: true,
+            reached_now: false,
+        };
+        // arm: −0.04 − 0.5 − 0.001
+        close(task4_arm(&t), -0.541);
+        // wheels: −0.04 − 0.5 − 1.0
+        close(task4_wheels(&t), -1.54);
+        let done = BoxTerms { reached_now: true, ..Default::default() };
+        close(task4_arm(&done), 1.0);
+        close(task4_wheels(&done), 1.0);
+    }
+}

@@ -1,0 +1,184 @@
+//! How an episode went, judged from the world alone (the same judge for the scripted expert,
+//! the learned policies and the controller in the loop): the paper's Table 3 columns.
+//!
+//! - **Picked** (tasks 1-3): the arm held its object (task 3's right arm: it took the bolt
+//!   from the left gripper).
+//! - **Placed**: the object rests, let go, upright (tilt < 0.2 rad, either way up), within
+//!   [`PLACE_TOLERANCE_M`] of its target (the plate also within 0.15 rad of its yaw). Task 3's
+//!   left arm "places" by handing over: the right gripper holds the bolt and the left has let
+//!   go.
+//! - **Success** (task 4, per arm): both grippers hold the box and it is 5 cm above where it
+//!   stood.
+//! - **Self-collisions** and **object collisions**: how many times a contact began, checked
+//!   every 0.1 s (one decision step).
+
+use marc_controller::task::TaskId;
+
+use crate::env::PLATE_YAW_TOLERANCE_RAD;
+use crate::world::{CONTROL_DT_S, World};
+
+/// A placed object's centre is within this of its target, m.
+pub const PLACE_TOLERANCE_M: f64 = 0.015;
+/// The box counts as lifted this far above its start, m.
+pub const LIFT_HEIGHT_M: f64 = 0.05;
+/// Contacts are checked every this many control periods (0.1 s).
+const CHECK_EVERY: u32 = 10;
+
+/// One episode's result.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EpisodeOutcome {
+    /// The task.
+    pub task: Option<TaskId>,
+    /// Pick-up per arm (tasks 1-3).
+    pub picked: [bool; 2],
+    /// Placement per arm (tasks 1-3).
+    pub placed: [bool; 2],
+    /// Task 4: success per arm.
+    pub success: [bool; 2],
+    /// Self-collisions that began during the episode.
+    pub self_collisions: u32,
+    /// Per arm: object collisions that began during the episode.
+    pub object_collisions: [u32; 2],
+    /// The base touched the box or a fixed body (task 4), times.
+    pub base_collisions: u32,
+    /// Simulated time, s.
+    pub time_s: f64,
+}
+
+impl EpisodeOutcome {
+    /// Every goal of the task reached.
+    pub fn complete(&self) -> bool {
+        match self.task {
+            Some(TaskId::BoxTransport) => self.success.iter().all(|&s| s),
+            Some(_) => self.picked.iter().all(|&s| s) && self.placed.iter().all(|&s| s),
+            None => false,
+        }
+    }
+}
+
+/// Watches a world through an episode.
+#[derive(Clone, Debug)]
+pub struct Monitor {
+    outcome: EpisodeOutcome,
+    box_start_z: f64,
+    in_self_collision: bool,
+    in_object_collision: [bool; 2],
+    in_base_collision: bool,
+    periods: u32,
+    /// Control periods the placement conditions have held in a row (settled objects).
+    settled: u32,
+}
+
+fn slot_object(world: &World, slot: usize) -> Option<usize> {
+    world.scene().objects.iter().position(|o| o.slot == slot)
+}
+
+impl Monitor {
+    /// Starts watching `world` (just reset).
+    pub fn new(world: &World) -> Self {
+        let box_start_z = slot_object(world, 0).map_or(0.0, |i| world.objects()[i].pose.translation.vector.z);
+        Monitor {
+            outcome: EpisodeOutcome { task: Some(world.scene().task), ..Default::default() },
+            box_start_z,
+            in_self_collision: false,
+            in_object_collision: [false; 2],
+            in_base_collision: false,
+            periods: 0,
+            settled: 0,
+        }
+    }
+
+    /// Object `i` rests at target `slot`, let go.
+    fn at_target(world: &World, i: usize, slot: usize) -> bool {
+        let (Some(o), Some(t), Some(spec)) =
+            (world.objects().get(i), world.target_position(slot), world.scene().target_in_slot(slot))
+        else {
+            return false;
+        };
+        if o.is_held() {
+            return false;
+        }
+        let r = o.pose.rotation.matrix();
+        // Either way up: the bolts are symmetric cylinders (task 3's right gripper holds the
+        // bolt by the end that stood on the table and inserts that end last).
+        let upright = r[(2, 2)].abs() > 0.2f64.cos();
+        let yaw = r[(1, 0)].atan2(r[(0, 0)]);
+        let mut yaw_error = (yaw - spec.yaw).abs() % std::f64::consts::TAU;
+        if yaw_error > std::f64::consts::PI {
+            yaw_error = std::f64::consts::TAU - yaw_error;
+        }
+        let is_plate = world.scene().task == TaskId::BeamPlate && slot == 0;
+        let yaw_ok = !is_plate || yaw_error < PLATE_YAW_TOLERANCE_RAD;
+        upright && yaw_ok && (o.pose.translation.vector - t.coords).norm() < PLACE_TOLERANCE_M
+    }
+
+    /// Looks at the world after a control period.
+    pub fn observe(&mut self, world: &World) {
+        self.periods += 1;
+        let task = world.scene().task;
+        let out = &mut self.outcome;
+        out.time_s = world.time_s();
+        match task {
+            TaskId::BoltPickPlace | TaskId::BeamPlate => {
+                for arm in 0..2 {
+                    let Some(i) = slot_object(world, arm) else { continue };
+                    if world.held_by(arm) == Some(i) {
+                        out.picked[arm] = true;
+                    }
+                    out.placed[arm] = out.picked[arm] && Self::at_target(world, i, arm);
+                }
+            }
+            TaskId::BoltHandover => {
+                if let Some(i) = slot_object(world, 0) {
+                    if world.held_by(0) == Some(i) {
+                        out.picked[0] = true;
+                    }
+                    if out.picked[0] && world.held_by(1) == Some(i) {
+                        out.picked[1] = true;
+                    }
+                    if out.picked[1] && world.held_by(0).is_none() {
+                        out.placed[0] = true;
+                    }
+                    out.placed[1] = out.picked[1] && Self::at_target(world, i, 1);
+                }
+            }
+            TaskId::BoxTransport => {
+                if let Some(i) = slot_object(world, 0) {
+                    let both = world.held_by(0) == Some(i) && world.held_by(1) == Some(i);
+                    let z = world.objects()[i].pose.translation.vector.z;
+                    if both && z > self.box_start_z + LIFT_HEIGHT_M {
+                        out.success = [true; 2];
+                    }
+                    out.picked = [
+                        world.held_by(0) == Some(i) || out.picked[0],
+                        world.held_by(1) == Some(i) || out.picked[1],
+                    ];
+                }
+            }
+        }
+        if self.periods.is_multiple_of(CHECK_EVERY) {
+            let c = world.contacts();
+            let starts = |now: bool, before: &mut bool| {
+                let began = now && !*before;
+                *before = now;
+                u32::from(began)
+            };
+            out.self_collisions += starts(c.self_collision(), &mut self.in_self_collision);
+            for arm in 0..2 {
+                out.object_collisions[arm] += starts(c.arm_object[arm], &mut self.in_object_collision[arm]);
+            }
+            out.base_collisions += starts(c.base_object, &mut self.in_base_collision);
+        }
+        self.settled = if out.complete() { self.settled + 1 } else { 0 };
+    }
+
+    /// The task is complete and has stayed so for 0.3 s (placed objects have settled).
+    pub fn finished(&self, _world: &World) -> bool {
+        f64::from(self.settled) * CONTROL_DT_S >= 0.3
+    }
+
+    /// The result so far.
+    pub fn outcome(&self, _world: &World) -> EpisodeOutcome {
+        self.outcome
+    }
+}

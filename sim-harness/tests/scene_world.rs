@@ -1,0 +1,142 @@
+//! Scenes load and are sane; the kinematic world starts clear of contacts, detects contacts
+//! that are there and moves as commanded.
+
+use std::sync::Arc;
+
+use marc_controller::task::TaskId;
+use marc_sim::robot::load_shipped as load_robot;
+use marc_sim::scene::{SceneSpec, load_shipped};
+use marc_sim::world::{Command, Fidelity, RobotGeometry, World};
+
+fn world(task: TaskId) -> World {
+    let robot = load_robot().expect("robot");
+    let geometry = Arc::new(RobotGeometry::from_description(&robot).expect("geometry"));
+    let scene = Arc::new(load_shipped(task).expect("scene"));
+    World::new(scene, geometry, Fidelity::Kinematic)
+}
+
+#[test]
+fn every_shipped_scene_loads() {
+    for task in TaskId::ALL {
+        let s = load_shipped(task).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(s.task, task);
+        assert!(!s.objects.is_empty() && !s.targets.is_empty());
+    }
+}
+
+#[test]
+fn start_is_clear_of_contacts_for_every_seed() {
+    for task in TaskId::ALL {
+        let mut w = world(task);
+        for seed in 0..50 {
+            w.reset(seed);
+            let c = w.contacts();
+            assert_eq!(c.self_pairs, 0, "{task} seed {seed}: {c:?}");
+            assert_eq!(c.arm_object, [false, false], "{task} seed {seed}: {c:?}");
+            assert!(!c.base_object, "{task} seed {seed}: {c:?}");
+        }
+    }
+}
+
+#[test]
+fn objects_start_inside_their_areas() {
+    for task in TaskId::ALL {
+        let mut w = world(task);
+        let scene = w.scene().clone();
+        for seed in 0..200 {
+            w.reset(seed);
+            for (o, spec) in w.objects().iter().zip(&scene.objects) {
+                let p = o.pose.translation.vector;
+                for k in 0..2 {
+                    let off = (p[k] - spec.area_center[k]).abs();
+                    assert!(off <= 0.5 * spec.area_size[k] + 1e-12, "{task} {}: {p:?}", spec.name);
+                }
+                assert_eq!(p.z, spec.area_center[2]);
+                let yaw = o.pose.rotation.matrix()[(1, 0)].atan2(o.pose.rotation.matrix()[(0, 0)]);
+                assert!(yaw >= spec.yaw_range[0] - 1e-9 && yaw <= spec.yaw_range[1] + 1e-9);
+            }
+        }
+    }
+}
+
+#[test]
+fn arm_driven_into_the_other_arm_is_a_self_collision() {
+    let mut w = world(TaskId::BoltPickPlace);
+    w.reset(0);
+    // Swing the left shoulder towards the right arm (joint 1 towards -y, arm stretched out
+    // sideways) until the arms meet.
+    let mut q = w.robot().arm_q;
+    q[0] = [-1.2, 1.2, 0.0, -0.3, 0.0, 0.0, 0.0];
+    q[1] = [1.2, 1.2, 0.0, -0.3, 0.0, 0.0, 0.0];
+    w.set_command(Command { arm_q_target: q, gripper_closed: [false; 2], wheels: [0.0; 8] });
+    w.advance(3.0);
+    assert_eq!(w.robot().arm_q, q);
+    let c = w.contacts();
+    assert!(c.self_collision(), "{c:?}");
+}
+
+#[test]
+fn gripper_pushed_into_the_table_is_an_object_collision() {
+    let mut w = world(TaskId::BoltPickPlace);
+    w.reset(0);
+    let mut q = w.robot().arm_q;
+    // The left fingertips 2 cm below the table top (z 0.35), gripper pointing down.
+    let down = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI);
+    let goal = marc_ik::Pose::from_parts(nalgebra::Translation3::new(0.70, 0.12, 0.33), down);
+    let sol = w.geometry().arms()[0].solve_nearest(&goal, marc_ik::ToolFrame::Fingertips, &q[0]).expect("ik");
+    q[0] = sol.q;
+    w.set_command(Command { arm_q_target: q, gripper_closed: [false; 2], wheels: [0.0; 8] });
+    w.advance(3.0);
+    let tip = w.tools().fingertips[0].translation.vector;
+    assert!(tip.z < 0.35, "tip {tip:?}");
+    let c = w.contacts();
+    assert!(c.arm_object[0], "{c:?}");
+    assert!(!c.arm_object[1], "{c:?}");
+}
+
+#[test]
+fn joints_move_at_most_at_their_speed_limits() {
+    let mut w = world(TaskId::BoltPickPlace);
+    w.reset(0);
+    let start = w.robot().arm_q;
+    let mut q = start;
+    for j in 0..7 {
+        q[0][j] += 1.0;
+    }
+    w.set_command(Command { arm_q_target: q, gripper_closed: [false; 2], wheels: [0.0; 8] });
+    w.advance(0.1);
+    let limits = *w.geometry().arms()[0].speed_limits();
+    for j in 0..7 {
+        let moved = w.robot().arm_q[0][j] - start[0][j];
+        assert!((moved - (limits[j] * 0.1).min(1.0)).abs() < 1e-9, "joint {j}: {moved}");
+    }
+}
+
+#[test]
+fn malformed_scene_files_are_refused_with_the_place() {
+    let good = std::fs::read_to_string(marc_sim::scene::shipped_scene_path(TaskId::BoltPickPlace)).unwrap();
+    let cases = [
+        (good.replace("radius = 0.008", "radius = -0.008"), "objects[0] \"left bolt\": parts[0].radius"),
+        (good.replace("role = \"table\"", "role = \"chair\""), "fixed[1] \"bolt table\": role"),
+        (good.replace("task = \"bolt-pick-place\"", "task = \"juggling\""), "unknown task"),
+        (good.replace("slot = 1\nmass", "slot = 0\nmass"), "slot 0 is already used"),
+        (good.replace("mass = 0.1", "mass = 0.1\ncolour = \"red\""), "unknown field"),
+        (
+            good.replace("size = [0.30, 0.70, 0.72]", "size = [0.30, 0.0, 0.72]"),
+            "fixed[1] \"bolt table\": size",
+        ),
+        (good.replace("[robot]", "[robot"), "line"),
+        (good.replace("{ shape = \"cylinder\"", "{ shape = \"cone\""), "unknown shape \"cone\""),
+    ];
+    for (text, expected) in cases {
+        let err = SceneSpec::from_toml(&text, "broken.toml").expect_err(expected).to_string();
+        assert!(err.contains(expected), "{err:?} should mention {expected:?}");
+        assert!(err.contains("broken.toml"), "{err}");
+    }
+    let box_scene =
+        std::fs::read_to_string(marc_sim::scene::shipped_scene_path(TaskId::BoxTransport)).unwrap();
+    let err =
+        SceneSpec::from_toml(&box_scene.replace("on_object = \"box\"", "on_object = \"crate\""), "b.toml")
+            .expect_err("unknown object");
+    assert!(err.to_string().contains("no object is called \"crate\""), "{err}");
+}
