@@ -5,6 +5,9 @@
 //! - `marc fk`: forward kinematics of one arm.
 //! - `marc ik`: closed-form inverse kinematics of one arm: the nearest in-limit solution, all
 //!   eight branches and their feasible arm-angle intervals.
+//! - `marc render`: draw a task's scene (top and side view) to a PNG, optionally after some
+//!   steps of the scripted expert.
+//! - `marc expert`: run the scripted expert over many seeds and print its success table.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -33,6 +36,10 @@ enum Command {
     Fk(commands::kinematics::FkArgs),
     /// Inverse kinematics: the nearest in-limit configuration reaching a pose.
     Ik(commands::kinematics::IkArgs),
+    /// Draw a task's scene (top and side view) to a PNG.
+    Render(commands::sim::RenderArgs),
+    /// Run the scripted expert (analytic IK along waypoints) and print its success rates.
+    Expert(commands::sim::ExpertArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +48,8 @@ fn main() -> ExitCode {
         Command::Robot { urdf } => commands::robot::run(urdf.as_deref()),
         Command::Fk(args) => commands::kinematics::fk(&args),
         Command::Ik(args) => commands::kinematics::ik(&args),
+        Command::Render(args) => commands::sim::render_scene(&args),
+        Command::Expert(args) => commands::sim::run_expert(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -54,6 +54,8 @@ enum Condition {
     BaseArrived,
     /// Task 4: both grippers hold the box.
     BothHold,
+    /// Task 2: the left arm is done and parked.
+    LeftParked,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -67,6 +69,8 @@ struct ArmRun {
     gripper_closed: bool,
     q_target: [f64; ARM_DOF],
     ik_failures: u32,
+    /// The fingertip pose at the start (world): where the arm parks when done.
+    home: Pose<f64>,
 }
 
 /// A gripper pointing straight down, its x axis at `yaw` (rad) about world z.
@@ -118,6 +122,7 @@ impl Expert {
             gripper_closed: false,
             q_target: world.robot().arm_q[a],
             ik_failures: 0,
+            home: world.tools().fingertips[a],
         };
         let mut e = Expert { task: world.scene().task, arms: [arm(0), arm(1)], handover_offset: 0.025 };
         for a in 0..2 {
@@ -176,7 +181,9 @@ impl Expert {
         let target = world.target_position(target_slot).map(|p| p.coords).unwrap_or_default();
         let target_yaw = world.scene().target_in_slot(target_slot).map_or(0.0, |t| t.yaw);
         let place = Self::tip_for_object_at(world, arm, i, &pose_xyz_yaw(target.into(), target_yaw));
-        match stage {
+        // Without a wait the two waiting stages are skipped.
+        let s = if wait.is_none() && stage >= 4 { stage + 2 } else { stage };
+        match s {
             0 => Action::Move { goal: raised(&grasp, CLEARANCE_M), speed: TRAVEL_SPEED_M_S },
             1 => Action::Move { goal: grasp, speed: APPROACH_SPEED_M_S },
             2 => Action::Grip { closed: true, time_s: GRIP_TIME_S },
@@ -184,23 +191,24 @@ impl Expert {
                 goal: raised(&world.tools().fingertips[arm], CLEARANCE_M),
                 speed: APPROACH_SPEED_M_S,
             },
-            4 => match place {
+            // With a wait (task 2's bolt): stay above the own table until the plate lies on the
+            // beam and the left arm has parked, since both targets are close together.
+            4 => Action::Wait(Condition::PlatePlaced),
+            5 => Action::Wait(Condition::LeftParked),
+            6 => match place {
                 Some(p) => Action::Move { goal: raised(&p, CLEARANCE_M), speed: TRAVEL_SPEED_M_S },
                 None => Action::Idle,
             },
-            5 => match wait {
-                Some(c) => Action::Wait(c),
-                None => Action::Wait(Condition::PlatePlaced).skip(),
-            },
-            6 => match place {
+            7 => match place {
                 // Let go 3 mm above the surface.
                 Some(p) => Action::Move { goal: raised(&p, 0.003), speed: APPROACH_SPEED_M_S },
                 None => Action::Idle,
             },
-            7 => Action::Grip { closed: false, time_s: GRIP_TIME_S },
-            8 => {
+            8 => Action::Grip { closed: false, time_s: GRIP_TIME_S },
+            9 => {
                 Action::Move { goal: raised(&world.tools().fingertips[arm], 0.10), speed: APPROACH_SPEED_M_S }
             }
+            10 => Action::Move { goal: self.arms[arm].home, speed: TRAVEL_SPEED_M_S },
             _ => Action::Idle,
         }
     }
@@ -313,7 +321,7 @@ impl Expert {
         }
     }
 
-    fn holds(world: &World, condition: Condition) -> bool {
+    fn holds(&self, world: &World, condition: Condition) -> bool {
         match condition {
             Condition::PlatePlaced => {
                 let plate = world.scene().objects.iter().position(|o| o.slot == 0).unwrap_or(0);
@@ -333,6 +341,7 @@ impl Expert {
             Condition::RightHolds => world.held_by(1).is_some(),
             Condition::BaseArrived => base_error(world).0 < 0.01 && base_error(world).1.abs() < 0.02,
             Condition::BothHold => world.held_by(0).is_some() && world.held_by(1).is_some(),
+            Condition::LeftParked => matches!(self.arms[0].action, Action::Idle),
         }
     }
 
@@ -348,7 +357,7 @@ impl Expert {
                 let done = match run.action {
                     Action::Move { .. } => run.progress >= 1.0,
                     Action::Grip { time_s, .. } => run.progress >= time_s,
-                    Action::Wait(c) => Self::holds(world, c),
+                    Action::Wait(c) => self.holds(world, c),
                     Action::Idle => false,
                 };
                 if !done {
@@ -415,17 +424,6 @@ impl Expert {
             }
         }
         (monitor.outcome(world), expert)
-    }
-}
-
-impl Action {
-    /// A stage that is over as soon as it starts.
-    fn skip(self) -> Action {
-        Action::Grip { closed: false, time_s: -1.0 }.keep_gripper()
-    }
-
-    fn keep_gripper(self) -> Action {
-        self
     }
 }
 

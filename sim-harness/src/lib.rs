@@ -13,15 +13,17 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
-pub mod render;
 pub mod env;
 mod error;
 pub mod expert;
 pub mod outcome;
-pub mod robot;
 pub mod physics;
+pub mod picture;
+pub mod render;
 pub mod rng;
+pub mod robot;
 pub mod scene;
+pub mod vec_env;
 pub mod world;
 
 pub use error::Error;

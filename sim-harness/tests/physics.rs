@@ -42,7 +42,8 @@ fn add_table(w: &mut PhysicsWorld) -> BodyId {
 
 /// A bolt standing upright on the table at (x, y), its base `gap` above the top.
 fn add_bolt(w: &mut PhysicsWorld, x: f64, y: f64, gap: f64) -> BodyId {
-    w.add_dynamic(&bolt_shape(), BOLT_MASS, at(x, y, TABLE_TOP + gap + BOLT_LENGTH / 2.0), FRICTION).expect("bolt")
+    w.add_dynamic(&bolt_shape(), BOLT_MASS, at(x, y, TABLE_TOP + gap + BOLT_LENGTH / 2.0), FRICTION)
+        .expect("bolt")
 }
 
 fn pos(w: &PhysicsWorld, id: BodyId) -> Vector3<f64> {
@@ -109,7 +110,8 @@ fn kinematic_box_moving_sideways_pushes_a_resting_bolt() {
     // A 4 cm pusher, its face 2 cm from the bolt, 2 cm above the table.
     let z = TABLE_TOP + 0.02 + 0.025;
     let x0 = -(BOLT_RADIUS + 0.02 + 0.02);
-    let pusher = w.add_kinematic(&[(cuboid(0.04, 0.08, 0.05), Pose::identity())], at(x0, 0.0, z)).expect("pusher");
+    let pusher =
+        w.add_kinematic(&[(cuboid(0.04, 0.08, 0.05), Pose::identity())], at(x0, 0.0, z)).expect("pusher");
     let dt = w.config().substep_s;
     let n = steps_for(&w, 0.5);
     for k in 1..=n {
@@ -118,10 +120,18 @@ fn kinematic_box_moving_sideways_pushes_a_resting_bolt() {
     }
     let after = pos(&w, bolt);
     let pusher_at = pos(&w, pusher);
-    assert!((pusher_at.x - (x0 + 0.1)).abs() < 1e-5, "pusher at {} m: kinematic bodies must not be pushed back", pusher_at.x);
+    assert!(
+        (pusher_at.x - (x0 + 0.1)).abs() < 1e-5,
+        "pusher at {} m: kinematic bodies must not be pushed back",
+        pusher_at.x
+    );
     let v = w.linear_velocity(pusher).expect("pusher");
     assert!((v[0] - 0.2).abs() < 1e-3, "pusher velocity {v:?}");
-    assert!(after.x - before.x > 0.05, "bolt moved {} m (pusher travelled 0.1 m, 0.02 m of it free)", after.x - before.x);
+    assert!(
+        after.x - before.x > 0.05,
+        "bolt moved {} m (pusher travelled 0.1 m, 0.02 m of it free)",
+        after.x - before.x
+    );
     assert!((after.y - before.y).abs() < 0.02, "bolt veered {} m sideways", after.y - before.y);
 }
 
@@ -196,17 +206,29 @@ fn box_held_by_two_holders_is_lifted_and_one_hand_keeps_it() {
     add_table(&mut w);
     let (sx, sy, sz) = (0.30, 0.20, 0.20);
     let crate_box = w
-        .add_dynamic(&[(cuboid(sx, sy, sz), Pose::identity())], 5.0, at(0.0, 0.0, TABLE_TOP + sz / 2.0), FRICTION)
+        .add_dynamic(
+            &[(cuboid(sx, sy, sz), Pose::identity())],
+            5.0,
+            at(0.0, 0.0, TABLE_TOP + sz / 2.0),
+            FRICTION,
+        )
         .expect("box");
     run(&mut w, 0.3);
     let z0 = pos(&w, crate_box).z;
     // A handle-holder at each end of the box, touching its faces.
     let hz = z0 + 0.05;
-    let left = w.add_kinematic(&[(cuboid(0.04, 0.06, 0.04), Pose::identity())], at(-(sx / 2.0 + 0.02), 0.0, hz)).expect("left");
-    let right = w.add_kinematic(&[(cuboid(0.04, 0.06, 0.04), Pose::identity())], at(sx / 2.0 + 0.02, 0.0, hz)).expect("right");
+    let left = w
+        .add_kinematic(&[(cuboid(0.04, 0.06, 0.04), Pose::identity())], at(-(sx / 2.0 + 0.02), 0.0, hz))
+        .expect("left");
+    let right = w
+        .add_kinematic(&[(cuboid(0.04, 0.06, 0.04), Pose::identity())], at(sx / 2.0 + 0.02, 0.0, hz))
+        .expect("right");
     w.attach(crate_box, left, &[]).expect("left grasp");
     w.attach(crate_box, right, &[]).expect("right grasp");
-    assert_eq!(w.attach(crate_box, right, &[]), Err(PhysicsError::AlreadyAttached { object: crate_box, holder: right }));
+    assert_eq!(
+        w.attach(crate_box, right, &[]),
+        Err(PhysicsError::AlreadyAttached { object: crate_box, holder: right })
+    );
     assert_eq!(w.holders_of(crate_box), vec![left, right]);
 
     let (l0, r0) = (w.pose(left).expect("left"), w.pose(right).expect("right"));
@@ -237,7 +259,8 @@ fn touching_is_true_for_a_resting_bolt_and_false_for_separated_bodies() {
     let bolt = add_bolt(&mut w, 0.0, 0.0, 0.0);
     let far = add_bolt(&mut w, 0.3, 0.0, 0.2);
     let shelf = w.add_fixed(&[(cuboid(0.2, 0.2, 0.02), at(2.0, 0.0, 1.0))], FRICTION).expect("shelf");
-    let hand = w.add_kinematic(&[(cuboid(0.02, 0.02, 0.02), Pose::identity())], at(0.0, 0.1, 1.2)).expect("hand");
+    let hand =
+        w.add_kinematic(&[(cuboid(0.02, 0.02, 0.02), Pose::identity())], at(0.0, 0.1, 1.2)).expect("hand");
     run(&mut w, 0.5);
     assert!(w.touching(bolt, table) && w.touching(table, bolt), "resting bolt must touch the table");
     assert!(w.distance(bolt, table).expect("distance") <= TOUCH_DISTANCE_M);
@@ -255,17 +278,32 @@ fn touching_is_true_for_a_resting_bolt_and_false_for_separated_bodies() {
 fn bad_input_is_refused_and_leaves_the_world_unchanged() {
     let bad = |c: PhysicsConfig| PhysicsWorld::new(c).err();
     let d = PhysicsConfig::default();
-    assert_eq!(bad(PhysicsConfig { substep_s: f64::NAN, ..d }), Some(PhysicsError::BadConfig { field: "substep_s" }));
-    assert_eq!(bad(PhysicsConfig { substep_s: 0.0, ..d }), Some(PhysicsError::BadConfig { field: "substep_s" }));
-    assert_eq!(bad(PhysicsConfig { gravity: [0.0, 0.0, f64::INFINITY], ..d }), Some(PhysicsError::BadConfig { field: "gravity" }));
-    assert_eq!(bad(PhysicsConfig { solver_iterations: 0, ..d }), Some(PhysicsError::BadConfig { field: "solver_iterations" }));
+    assert_eq!(
+        bad(PhysicsConfig { substep_s: f64::NAN, ..d }),
+        Some(PhysicsError::BadConfig { field: "substep_s" })
+    );
+    assert_eq!(
+        bad(PhysicsConfig { substep_s: 0.0, ..d }),
+        Some(PhysicsError::BadConfig { field: "substep_s" })
+    );
+    assert_eq!(
+        bad(PhysicsConfig { gravity: [0.0, 0.0, f64::INFINITY], ..d }),
+        Some(PhysicsError::BadConfig { field: "gravity" })
+    );
+    assert_eq!(
+        bad(PhysicsConfig { solver_iterations: 0, ..d }),
+        Some(PhysicsError::BadConfig { field: "solver_iterations" })
+    );
 
     let mut w = world(d);
     let table = add_table(&mut w);
     let bolt = add_bolt(&mut w, 0.0, 0.0, 0.0);
     let hand = w.add_kinematic(&[], at(0.0, 0.0, 1.0)).expect("a kinematic anchor without shapes");
     let nan = at(f64::NAN, 0.0, 0.0);
-    let scaled = Pose::from_parts(Translation3::identity(), Rotation3::from_matrix_unchecked(nalgebra::Matrix3::identity() * 2.0));
+    let scaled = Pose::from_parts(
+        Translation3::identity(),
+        Rotation3::from_matrix_unchecked(nalgebra::Matrix3::identity() * 2.0),
+    );
     let ghost = {
         let mut other = world(d);
         for _ in 0..10 {
@@ -275,12 +313,16 @@ fn bad_input_is_refused_and_leaves_the_world_unchanged() {
     };
 
     assert_eq!(w.add_dynamic(&bolt_shape(), 0.0, at(0.0, 0.0, 1.0), FRICTION), Err(PhysicsError::BadMass));
-    assert_eq!(w.add_dynamic(&bolt_shape(), f64::NAN, at(0.0, 0.0, 1.0), FRICTION), Err(PhysicsError::BadMass));
+    assert_eq!(
+        w.add_dynamic(&bolt_shape(), f64::NAN, at(0.0, 0.0, 1.0), FRICTION),
+        Err(PhysicsError::BadMass)
+    );
     assert_eq!(w.add_dynamic(&[], 1.0, at(0.0, 0.0, 1.0), FRICTION), Err(PhysicsError::NoShapes));
     assert_eq!(w.add_dynamic(&bolt_shape(), 1.0, nan, FRICTION), Err(PhysicsError::NonFinitePose));
     assert_eq!(w.add_dynamic(&bolt_shape(), 1.0, scaled, FRICTION), Err(PhysicsError::NotARotation));
     assert_eq!(w.add_dynamic(&bolt_shape(), 1.0, at(0.0, 0.0, 1.0), -1.0), Err(PhysicsError::BadMaterial));
-    let shapes = [(cuboid(0.1, 0.1, 0.1), Pose::identity()), (Geometry::Sphere { radius: -1.0 }, Pose::identity())];
+    let shapes =
+        [(cuboid(0.1, 0.1, 0.1), Pose::identity()), (Geometry::Sphere { radius: -1.0 }, Pose::identity())];
     assert_eq!(w.add_fixed(&shapes, FRICTION), Err(PhysicsError::BadShape { index: 1 }));
     let shapes = [(Geometry::Capsule { radius: 0.01, length: f64::NAN }, Pose::identity())];
     assert_eq!(w.add_kinematic(&shapes, Pose::identity()), Err(PhysicsError::BadShape { index: 0 }));
@@ -288,7 +330,10 @@ fn bad_input_is_refused_and_leaves_the_world_unchanged() {
     assert_eq!(w.add_fixed(&shapes, FRICTION), Err(PhysicsError::BadShape { index: 0 }));
     assert_eq!(w.body_count(), 3, "refused bodies are not added");
 
-    assert_eq!(w.set_kinematic_target(bolt, at(0.0, 0.0, 1.0)), Err(PhysicsError::WrongKind { body: bolt, is: BodyKind::Dynamic }));
+    assert_eq!(
+        w.set_kinematic_target(bolt, at(0.0, 0.0, 1.0)),
+        Err(PhysicsError::WrongKind { body: bolt, is: BodyKind::Dynamic })
+    );
     assert_eq!(w.set_kinematic_target(hand, nan), Err(PhysicsError::NonFinitePose));
     assert_eq!(w.set_kinematic_target(ghost, Pose::identity()), Err(PhysicsError::UnknownBody(ghost)));
     assert_eq!(w.teleport(ghost, Pose::identity()), Err(PhysicsError::UnknownBody(ghost)));
@@ -298,12 +343,16 @@ fn bad_input_is_refused_and_leaves_the_world_unchanged() {
     assert_eq!(w.attach(bolt, hand, &[ghost]), Err(PhysicsError::UnknownBody(ghost)));
     assert_eq!(w.attach(ghost, hand, &[]), Err(PhysicsError::UnknownBody(ghost)));
     assert!(w.holders_of(bolt).is_empty(), "refused attachments leave nothing behind");
-    assert_eq!(w.set_material(bolt, Material { friction: 0.5, restitution: 2.0 }), Err(PhysicsError::BadMaterial));
+    assert_eq!(
+        w.set_material(bolt, Material { friction: 0.5, restitution: 2.0 }),
+        Err(PhysicsError::BadMaterial)
+    );
     assert_eq!(w.set_material(ghost, Material::with_friction(0.5)), Err(PhysicsError::UnknownBody(ghost)));
     assert_eq!(w.detach(ghost), 0);
     assert!(w.pose(ghost).is_none() && w.linear_velocity(ghost).is_none() && w.kind(ghost).is_none());
     assert!(!w.touching(ghost, table) && w.distance(hand, table).is_none(), "no shapes: no distance");
-    let errors = [PhysicsError::UnknownBody(ghost), PhysicsError::BadShape { index: 3 }, PhysicsError::NotARotation];
+    let errors =
+        [PhysicsError::UnknownBody(ghost), PhysicsError::BadShape { index: 3 }, PhysicsError::NotARotation];
     for e in errors {
         assert!(!e.to_string().is_empty());
     }
@@ -326,23 +375,49 @@ fn busy_scene(config: PhysicsConfig) -> (PhysicsWorld, Vec<BodyId>, Gripper, [Bo
         bodies.push(add_bolt(&mut w, -0.4 + 0.05 * k as f64, 0.2, 0.02 * k as f64));
     }
     let crate_box = w
-        .add_dynamic(&[(cuboid(0.3, 0.2, 0.2), Pose::identity())], 5.0, at(0.3, -0.2, TABLE_TOP + 0.1), FRICTION)
+        .add_dynamic(
+            &[(cuboid(0.3, 0.2, 0.2), Pose::identity())],
+            5.0,
+            at(0.3, -0.2, TABLE_TOP + 0.1),
+            FRICTION,
+        )
         .expect("box");
     bodies.push(crate_box);
-    let pusher = w.add_kinematic(&[(Geometry::Capsule { radius: 0.02, length: 0.1 }, Pose::identity())], at(-0.5, 0.2, 0.8)).expect("pusher");
+    let pusher = w
+        .add_kinematic(
+            &[(Geometry::Capsule { radius: 0.02, length: 0.1 }, Pose::identity())],
+            at(-0.5, 0.2, 0.8),
+        )
+        .expect("pusher");
     bodies.push(pusher);
     let picked = add_bolt(&mut w, 0.0, 0.0, 0.0);
     bodies.push(picked);
     let g = Gripper::around(&mut w, Vector3::new(0.0, 0.0, TABLE_TOP + BOLT_LENGTH));
     let hands = [
-        w.add_kinematic(&[(cuboid(0.04, 0.06, 0.04), Pose::identity())], at(0.3 - 0.17, -0.2, TABLE_TOP + 0.15)).expect("left"),
-        w.add_kinematic(&[(cuboid(0.04, 0.06, 0.04), Pose::identity())], at(0.3 + 0.17, -0.2, TABLE_TOP + 0.15)).expect("right"),
+        w.add_kinematic(
+            &[(cuboid(0.04, 0.06, 0.04), Pose::identity())],
+            at(0.3 - 0.17, -0.2, TABLE_TOP + 0.15),
+        )
+        .expect("left"),
+        w.add_kinematic(
+            &[(cuboid(0.04, 0.06, 0.04), Pose::identity())],
+            at(0.3 + 0.17, -0.2, TABLE_TOP + 0.15),
+        )
+        .expect("right"),
     ];
     (w, bodies, g, hands, [picked, crate_box])
 }
 
 /// Drives the busy scene from substep `from` to `to` (exclusive), the same way every time.
-fn drive(w: &mut PhysicsWorld, bodies: &[BodyId], g: &Gripper, hands: &[BodyId; 2], objects: &[BodyId; 2], from: usize, to: usize) {
+fn drive(
+    w: &mut PhysicsWorld,
+    bodies: &[BodyId],
+    g: &Gripper,
+    hands: &[BodyId; 2],
+    objects: &[BodyId; 2],
+    from: usize,
+    to: usize,
+) {
     let [picked, crate_box] = *objects;
     let pusher = bodies[5];
     let dt = w.config().substep_s;
@@ -439,7 +514,8 @@ fn place_bolt(config: PhysicsConfig, end_gap: f64) -> (f64, f64, f64, f64) {
     for k in 1..=n {
         g.move_to(&mut w, at(0.0, 0.0, -down * k as f64 / n as f64) * palm0);
         w.step();
-        worst = worst.max(pose_error(&(w.pose(g.palm).expect("palm") * grip), &w.pose(bolt).expect("bolt")).0);
+        worst =
+            worst.max(pose_error(&(w.pose(g.palm).expect("palm") * grip), &w.pose(bolt).expect("bolt")).0);
     }
     w.detach(bolt);
     let palm1 = w.pose(g.palm).expect("palm");
@@ -477,11 +553,15 @@ fn drop_bolt(config: PhysicsConfig) -> (f64, f64, f64) {
 #[ignore = "measurement: prints bolt placement quality per substep and solver iterations"]
 fn substep_sweep() {
     println!("All after 1 s at rest; place: carried down at 0.1 m/s, released 1 mm above the table");
-    println!("(press: carried 1 mm into it); grip: worst bolt-to-palm error while carried.");
-    println!("substep iters | drop 5 cm: dz mm tilt mrad v mm/s | place: dz mm tilt mrad grip mm | press: dz mm tilt mrad grip mm");
+    println!("(press: carried 1 mm into it); grip: worst bolt-to-palm error while carried (press: the");
+    println!("table stops the bolt, so about the 1 mm overshoot).");
+    println!(
+        "substep iters | drop 5 cm: dz mm tilt mrad v mm/s | place: dz mm tilt mrad grip mm | press: dz mm tilt mrad grip mm"
+    );
     for hz in [60.0, 120.0, 240.0, 480.0] {
         for iters in [1, 2, 4, 8] {
-            let c = PhysicsConfig { substep_s: 1.0 / hz, solver_iterations: iters, ..PhysicsConfig::default() };
+            let c =
+                PhysicsConfig { substep_s: 1.0 / hz, solver_iterations: iters, ..PhysicsConfig::default() };
             let d = drop_bolt(c);
             let p = place_bolt(c, 0.001);
             let q = place_bolt(c, -0.001);
@@ -501,33 +581,60 @@ fn substep_sweep() {
     }
 }
 
+/// A kinematic body and its base pose (the timing scene wobbles it about that pose).
+type Driven = (BodyId, Pose<f64>);
+
 /// The robot-sized scene: two 7-link arms (link 0 to 7 as capsules, 8 bodies each), two grippers
 /// (palm box and two finger boxes each), 18 base, torso and wheel-module boxes and cylinders: 40
 /// kinematic bodies; two bolts on a table; three fixed boxes (two tables and the floor).
-fn robot_scene(config: PhysicsConfig) -> (PhysicsWorld, Vec<(BodyId, Pose<f64>)>, [BodyId; 2]) {
+///
+/// `active`: the left gripper holds one bolt (attached, fingers out of contact) and the right one
+/// is lowered to the table with its fingers either side of the other bolt, so its wobble pushes
+/// it about; otherwise the bolts stand alone (and fall asleep).
+fn robot_scene(config: PhysicsConfig, active: bool) -> (PhysicsWorld, Vec<Driven>, [BodyId; 2]) {
     let mut w = world(config);
     w.add_fixed(&[(cuboid(10.0, 10.0, 0.1), at(0.0, 0.0, -0.05))], FRICTION).expect("floor");
     add_table(&mut w);
     w.add_fixed(&[(cuboid(0.6, 0.6, 0.05), at(1.2, 0.0, 0.6))], FRICTION).expect("second table");
-    let bolts = [add_bolt(&mut w, 0.55, 0.1, 0.0), add_bolt(&mut w, 0.55, -0.1, 0.0)];
+    let bolts = if active {
+        [add_bolt(&mut w, 0.45, 0.25, 0.0), add_bolt(&mut w, 0.45, -0.25, 0.25)]
+    } else {
+        [add_bolt(&mut w, 0.55, 0.1, 0.0), add_bolt(&mut w, 0.55, -0.1, 0.0)]
+    };
     let mut kinematic = Vec::new();
     let mut add = |w: &mut PhysicsWorld, g: Geometry, p: Pose<f64>| {
         let id = w.add_kinematic(&[(g, Pose::identity())], p).expect("link");
         kinematic.push((id, p));
+        id
     };
     for side in [-1.0, 1.0] {
         for k in 0..8 {
             let p = at(0.2 + 0.03 * k as f64, side * 0.25, 1.0 + 0.08 * k as f64);
             add(&mut w, Geometry::Capsule { radius: 0.05, length: 0.1 }, p);
         }
-        let palm = at(0.45, side * 0.25, 1.1);
-        add(&mut w, cuboid(0.06, 0.1, 0.04), palm);
-        add(&mut w, cuboid(0.02, 0.01, 0.05), palm * at(0.0, -0.03, -0.04));
-        add(&mut w, cuboid(0.02, 0.01, 0.05), palm * at(0.0, 0.03, -0.04));
+        // The right palm goes down to the table in the active scene: its bottom 1 cm above the
+        // standing bolt's top.
+        let z = if active && side > 0.0 { TABLE_TOP + BOLT_LENGTH + 0.01 + 0.02 } else { 1.1 };
+        let palm_at = at(0.45, side * 0.25, z);
+        let palm = add(&mut w, cuboid(0.06, 0.1, 0.04), palm_at);
+        let fingers = [
+            add(&mut w, cuboid(0.02, 0.01, 0.05), palm_at * at(0.0, -0.03, -0.04)),
+            add(&mut w, cuboid(0.02, 0.01, 0.05), palm_at * at(0.0, 0.03, -0.04)),
+        ];
+        if active && side < 0.0 {
+            // The left bolt, between the left fingers, 1 mm below the palm.
+            let held = at(0.45, -0.25, z - 0.02 - 0.001 - BOLT_LENGTH / 2.0);
+            w.teleport(bolts[1], held).expect("teleport");
+            w.attach(bolts[1], palm, &fingers).expect("attach");
+        }
     }
     for k in 0..18 {
         let (x, y) = ((k % 6) as f64 * 0.1 - 0.6, (k / 6) as f64 * 0.2 - 0.2);
-        let g = if k % 3 == 0 { Geometry::Cylinder { radius: 0.08, length: 0.06 } } else { cuboid(0.09, 0.15, 0.2) };
+        let g = if k % 3 == 0 {
+            Geometry::Cylinder { radius: 0.08, length: 0.06 }
+        } else {
+            cuboid(0.09, 0.15, 0.2)
+        };
         add(&mut w, g, at(x, y, 0.3));
     }
     assert_eq!(kinematic.len(), 40);
@@ -537,50 +644,65 @@ fn robot_scene(config: PhysicsConfig) -> (PhysicsWorld, Vec<(BodyId, Pose<f64>)>
 #[test]
 #[ignore = "measurement: prints the cost of a substep and of a 0.1 s decision step"]
 fn step_cost_of_the_robot_scene() {
-    println!("substep  iters | us/substep | substeps/decision | us/decision (0.1 s)");
-    for hz in [60.0, 120.0, 240.0, 480.0] {
-        for iters in [1, 2, 4, 8] {
-            let c = PhysicsConfig { substep_s: 1.0 / hz, solver_iterations: iters, ..PhysicsConfig::default() };
-            let (mut w, kinematic, bolts) = robot_scene(c);
-            let dt = c.substep_s;
-            let per_decision = (0.1 / dt).round() as usize;
-            let step = |w: &mut PhysicsWorld, k: usize| {
-                let t = k as f64 * dt;
-                for (i, (id, p0)) in kinematic.iter().enumerate() {
-                    let phase = i as f64 * 0.3;
-                    let wobble = at(0.01 * (3.0 * t + phase).sin(), 0.01 * (2.0 * t + phase).cos(), 0.0)
-                        * Pose::from_parts(
-                            Translation3::identity(),
-                            Rotation3::from_axis_angle(&Vector3::z_axis(), 0.2 * (t + phase).sin()),
-                        );
-                    w.set_kinematic_target(*id, wobble * p0).expect("target");
+    println!("40 kinematic bodies all moving every substep, 2 bolts, 3 fixed boxes; one core");
+    println!("scene    substep  iters | us/substep | substeps/decision | us/decision (0.1 s)");
+    for active in [false, true] {
+        for hz in [60.0, 120.0, 240.0, 480.0] {
+            for iters in [1, 2, 4, 8] {
+                let c = PhysicsConfig {
+                    substep_s: 1.0 / hz,
+                    solver_iterations: iters,
+                    ..PhysicsConfig::default()
+                };
+                let (mut w, kinematic, bolts) = robot_scene(c, active);
+                let dt = c.substep_s;
+                let per_decision = (0.1 / dt).round() as usize;
+                let step = |w: &mut PhysicsWorld, k: usize| {
+                    let t = k as f64 * dt;
+                    for (i, (id, p0)) in kinematic.iter().enumerate() {
+                        let phase = i as f64 * 0.3;
+                        let wobble = at(0.01 * (3.0 * t + phase).sin(), 0.01 * (2.0 * t + phase).cos(), 0.0)
+                            * Pose::from_parts(
+                                Translation3::identity(),
+                                Rotation3::from_axis_angle(&Vector3::z_axis(), 0.2 * (t + phase).sin()),
+                            );
+                        w.set_kinematic_target(*id, wobble * p0).expect("target");
+                    }
+                    w.step();
+                };
+                // Warm up (bolts settle, buffers grow), then time 20 decision steps.
+                for k in 0..per_decision * 5 {
+                    step(&mut w, k);
                 }
-                w.step();
-            };
-            // Warm up (bolts settle, buffers grow), then time 20 decision steps.
-            for k in 0..per_decision * 5 {
-                step(&mut w, k);
+                // Best of 5 runs of 10 decision steps each (the machine is shared).
+                let n = per_decision * 10;
+                let mut us = f64::INFINITY;
+                for run in 0..5 {
+                    let t0 = Instant::now();
+                    for k in 0..n {
+                        step(&mut w, per_decision * (5 + 10 * run) + k);
+                    }
+                    us = us.min(t0.elapsed().as_secs_f64() * 1e6 / n as f64);
+                }
+                let scene = if active { "active" } else { "resting" };
+                println!(
+                    "{scene:8} 1/{hz:<5}  {iters:>5} | {us:>10.1} | {per_decision:>17} | {:>10.1}   bolt tilts {:.3} {:.3} rad",
+                    us * per_decision as f64,
+                    tilt(&w, bolts[0]),
+                    tilt(&w, bolts[1])
+                );
             }
-            let n = per_decision * 20;
-            let t0 = Instant::now();
-            for k in 0..n {
-                step(&mut w, per_decision * 5 + k);
-            }
-            let us = t0.elapsed().as_secs_f64() * 1e6 / n as f64;
-            let upright = bolts.iter().all(|&b| tilt(&w, b) < 0.01);
-            println!(
-                "1/{hz:<5}  {iters:>5} | {us:>10.1} | {per_decision:>17} | {:>10.1}   bolts upright: {upright}",
-                us * per_decision as f64
-            );
         }
     }
     // Cloning the prepared scene: the cost of an exact episode reset.
-    let (w, _, _) = robot_scene(PhysicsConfig::default());
+    let (w, _, _) = robot_scene(PhysicsConfig::default(), true);
     let t0 = Instant::now();
     let mut total = 0;
     for _ in 0..100 {
         total += std::hint::black_box(w.clone()).body_count();
     }
-    println!("clone of the scene: {:.1} us ({total} bodies cloned)", t0.elapsed().as_secs_f64() * 1e6 / 100.0);
+    println!(
+        "clone of the scene: {:.1} us ({total} bodies cloned)",
+        t0.elapsed().as_secs_f64() * 1e6 / 100.0
+    );
 }
-

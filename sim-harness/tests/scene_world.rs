@@ -100,8 +100,8 @@ fn joints_move_at_most_at_their_speed_limits() {
     w.reset(0);
     let start = w.robot().arm_q;
     let mut q = start;
-    for j in 0..7 {
-        q[0][j] += 1.0;
+    for qj in q[0].iter_mut() {
+        *qj += 1.0;
     }
     w.set_command(Command { arm_q_target: q, gripper_closed: [false; 2], wheels: [0.0; 8] });
     w.advance(0.1);
@@ -122,7 +122,7 @@ fn malformed_scene_files_are_refused_with_the_place() {
         (good.replace("slot = 1\nmass", "slot = 0\nmass"), "slot 0 is already used"),
         (good.replace("mass = 0.1", "mass = 0.1\ncolour = \"red\""), "unknown field"),
         (
-            good.replace("size = [0.30, 0.70, 0.72]", "size = [0.30, 0.0, 0.72]"),
+            good.replace("size = [0.32, 0.60, 0.35]", "size = [0.32, 0.0, 0.35]"),
             "fixed[1] \"bolt table\": size",
         ),
         (good.replace("[robot]", "[robot"), "line"),

@@ -317,9 +317,9 @@ impl TaskEnv {
         let tips = self.world.tools().fingertips.map(|t| t.translation.vector);
         let palms = self.world.tools().palms.map(|t| t.translation.vector);
         let mut terms = [ArmTerms::default(); 2];
-        for arm in 0..2 {
-            terms[arm].self_collision = c.self_collision();
-            terms[arm].object_collision = c.arm_object[arm];
+        for (t, &hit) in terms.iter_mut().zip(&c.arm_object) {
+            t.self_collision = c.self_collision();
+            t.object_collision = hit;
         }
         // Grants first (this step's r_O and r_T), then the distances of the new state.
         for arm in 0..2 {
@@ -401,9 +401,8 @@ impl TaskEnv {
             };
         }
         let mut out = [0.0f32; MAX_AGENTS];
-        for arm in 0..2 {
+        for (arm, t) in terms.iter().enumerate() {
             let agent = self.agent_of_arm(arm);
-            let t = &terms[arm];
             let r = match (self.task, arm) {
                 (TaskId::BoltPickPlace, _) => rewards::task1(t),
                 (TaskId::BeamPlate, _) => rewards::task2(t),

@@ -24,6 +24,10 @@
 //!   [`PhysicsWorld::touching`] is a geometric test and works for any pair.
 //! - A pair's friction coefficient is the mean of its two bodies' (rapier's default combine rule);
 //!   restitution is 0 unless set with [`PhysicsWorld::set_material`].
+//! - rapier's other contact defaults are kept, contact recycling among them (a pair whose relative
+//!   pose moved less than 5 cm and 11° keeps its contact points): measured, it is what keeps a
+//!   slender bolt dropped 5 cm upright; with a 1 mm threshold, or none, it topples in most of the
+//!   substep and iteration settings tried.
 //!
 //! # Determinism
 //!
@@ -49,7 +53,7 @@ use rapier3d::prelude::{
     ActiveHooks, CCDSolver, ColliderBuilder, ColliderHandle, ColliderSet, DefaultBroadPhase,
     FixedJointBuilder, ImpulseJointHandle, ImpulseJointSet, IntegrationParameters, IslandManager,
     MultibodyJointSet, NarrowPhase, PairFilterContext, PhysicsHooks, PhysicsPipeline, RigidBodyBuilder,
-    RigidBodyHandle, RigidBodySet, SoftBodySet, SolverFlags,
+    RigidBodyHandle, RigidBodySet, SoftBodySet, SolverFlags, SpringCoefficients,
 };
 
 use crate::robot::Geometry;
@@ -57,22 +61,37 @@ use convert::{PoseProblem, from_rapier, to_rapier, vec_from_rapier};
 
 /// Default substep, s: 1/240 s, 24 substeps per 0.1 s decision step.
 ///
-/// Measured (`tests/physics.rs`, `substep_sweep`): an upright 8 mm-radius bolt dropped or placed
-/// on a table settles within 0.1 mm at every substep from 1/60 s to 1/480 s; at 1/60 s a bolt
-/// carried at 0.2 m/s into a contact penetrates visibly and the grasp joint lags by ~1 mm, at
-/// 1/240 s both are under 0.1 mm. 1/240 s is also the rate the kinematic-only mode and pybullet
-/// references use, so both fidelities see the same servo sampling.
+/// Measured with `tests/physics.rs` (`substep_sweep`, `step_cost_of_the_robot_scene`): an
+/// 8 mm-radius, 10 cm bolt dropped 5 cm, placed (released 1 mm above the table) or pressed 1 mm
+/// into the table and released stays upright (tilt < 4 mrad after 1 s) at 1/60 s with ≥ 4
+/// iterations, 1/120 s and 1/240 s with ≥ 2, 1/480 s with ≥ 1; with fewer it topples or rocks
+/// (1/60 s × 2: 14 mrad after placing, the drop topples). 1/240 s × 4 keeps a margin of one
+/// halving either way and costs about 0.3 ms (resting bolts) to 0.4 ms (one bolt held, one
+/// pushed) per decision step for the two-arm scene with 40 moving kinematic bodies, one core.
 pub const DEFAULT_SUBSTEP_S: f64 = 1.0 / 240.0;
 
-/// Default solver iterations per substep: 4 (rapier's default; with 1/240 s substeps the bolt and
-/// the two-handed box are stable down to 2, see `substep_sweep`).
+/// Default solver iterations per substep: 4. In rapier 0.36 each iteration is a sub-substep
+/// (the substep is divided by the count and positions are integrated in between), so this is
+/// also the number of position updates per substep; see [`DEFAULT_SUBSTEP_S`] for the margins.
 pub const DEFAULT_SOLVER_ITERATIONS: usize = 4;
+
+/// Default grasp-joint natural frequency, Hz (critically damped): 100 Hz.
+///
+/// A rigid weld (rapier's joint default, 10⁶ Hz) between an infinitely stiff kinematic gripper
+/// and an object pressed into a table stores the whole fight in the contacts' warm-start
+/// impulses, and releasing the object then kicks it: a bolt carried 1 mm into the table topples
+/// on release at 1/240 s with 4 iterations (`substep_sweep`, "press"). At 100 Hz the grip gives
+/// like a real finger pad instead: the bolt lags its palm by 0.03 to 0.1 mm while carried at
+/// 0.1 m/s (gravity sag alone g/ω² = 0.025 mm), pressing 1 or 3 mm into the table and releasing
+/// leaves it upright at every substep from 1/60 s to 1/480 s, and a 5 kg box held by two such
+/// joints sits 0.01 mm low.
+pub const DEFAULT_GRASP_FREQUENCY_HZ: f64 = 100.0;
 
 /// Standard gravity along −z, m/s².
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
-/// Separation below which [`PhysicsWorld::touching`] reports contact, m (0.5 mm: resting
-/// contacts sit within a few µm of zero; a gap a finger could not feel is still "touching").
+/// Separation below which [`PhysicsWorld::touching`] reports contact, m (0.5 mm: a resting bolt
+/// sits about 20 µm into the table; a gap a finger could not feel is still "touching").
 pub const TOUCH_DISTANCE_M: f64 = 5e-4;
 
 /// Longest substep accepted, s (beyond 1/30 s a bolt falls through its own radius per step).
@@ -82,8 +101,8 @@ pub const MAX_SUBSTEP_S: f64 = 1.0 / 30.0;
 pub const MAX_SOLVER_ITERATIONS: usize = 64;
 
 /// Sleep threshold of dynamic bodies, m/s: a body whose farthest point moves slower than this
-/// for 0.5 s is put to sleep. rapier's default (0.05 m/s) lets a bolt rocking on its rim at
-/// 1 rad/s fall asleep tilted; 5 mm/s does not.
+/// for 0.5 s is put to sleep. rapier's default, 0.05 m/s, is reached by a 10 cm bolt rocking
+/// on its rim at 0.5 rad/s, slow enough to freeze it tilted; 5 mm/s is not.
 const SLEEP_SPEED_M_S: f32 = 0.005;
 
 /// Parameters of a [`PhysicsWorld`].
@@ -95,6 +114,8 @@ pub struct PhysicsConfig {
     pub gravity: [f64; 3],
     /// Constraint-solver iterations per substep; in 1..=[`MAX_SOLVER_ITERATIONS`].
     pub solver_iterations: usize,
+    /// Natural frequency of the grasp joints, Hz (critically damped); finite and > 0.
+    pub grasp_frequency_hz: f64,
 }
 
 impl Default for PhysicsConfig {
@@ -103,6 +124,7 @@ impl Default for PhysicsConfig {
             substep_s: DEFAULT_SUBSTEP_S,
             gravity: DEFAULT_GRAVITY,
             solver_iterations: DEFAULT_SOLVER_ITERATIONS,
+            grasp_frequency_hz: DEFAULT_GRASP_FREQUENCY_HZ,
         }
     }
 }
@@ -115,6 +137,9 @@ impl PhysicsConfig {
         }
         if !self.gravity.iter().all(|g| g.is_finite()) {
             return Err(PhysicsError::BadConfig { field: "gravity" });
+        }
+        if !(self.grasp_frequency_hz.is_finite() && self.grasp_frequency_hz > 0.0) {
+            return Err(PhysicsError::BadConfig { field: "grasp_frequency_hz" });
         }
         if self.solver_iterations == 0 || self.solver_iterations > MAX_SOLVER_ITERATIONS {
             return Err(PhysicsError::BadConfig { field: "solver_iterations" });
@@ -222,6 +247,8 @@ pub enum PhysicsError {
     },
     /// An object cannot hold itself.
     SelfAttachment,
+    /// The world already holds 2³² − 1 bodies.
+    TooManyBodies,
     /// The object is already attached to that holder.
     AlreadyAttached {
         /// The object.
@@ -244,6 +271,7 @@ impl fmt::Display for PhysicsError {
             Self::BadMaterial => f.write_str("friction must be finite and >= 0, restitution in [0, 1]"),
             Self::WrongKind { body, is } => write!(f, "{body} is {is}: not allowed here"),
             Self::SelfAttachment => f.write_str("an object cannot be attached to itself"),
+            Self::TooManyBodies => f.write_str("too many bodies in one world"),
             Self::AlreadyAttached { object, holder } => {
                 write!(f, "{object} is already attached to {holder}")
             }
@@ -429,7 +457,11 @@ impl PhysicsWorld {
 
     /// Adds a fixed body; `shapes` are in the world frame (the body's own pose is the identity).
     /// An empty slice is allowed (a body with nothing to collide with).
-    pub fn add_fixed(&mut self, shapes: &[(Geometry, Pose<f64>)], friction: f64) -> Result<BodyId, PhysicsError> {
+    pub fn add_fixed(
+        &mut self,
+        shapes: &[(Geometry, Pose<f64>)],
+        friction: f64,
+    ) -> Result<BodyId, PhysicsError> {
         self.add_body(BodyKind::Fixed, shapes, None, &Pose::identity(), friction)
     }
 
@@ -473,7 +505,7 @@ impl PhysicsWorld {
         Material::with_friction(friction).validate()?;
         let body_pose = to_rapier(pose)?;
         if self.entries.len() >= u32::MAX as usize {
-            return Err(PhysicsError::UnknownBody(BodyId(u32::MAX)));
+            return Err(PhysicsError::TooManyBodies);
         }
         // Check everything before touching rapier, so an error leaves the world as it was.
         let mut prepared = Vec::with_capacity(shapes.len());
@@ -552,6 +584,10 @@ impl PhysicsWorld {
     /// Puts a body (of any kind) at `pose` now, with zero velocity and no pending kinematic
     /// motion. A fixed body's shapes move with it (its pose starts as the identity). An attached
     /// object's grasp joint pulls it back towards its holder on the next step: detach first.
+    ///
+    /// rapier keeps its contact history (warm-start impulses) across a teleport, so a world reset
+    /// by teleporting is close to, not bit-identical with, a fresh one: clone a prepared world
+    /// for exact resets.
     pub fn teleport(&mut self, id: BodyId, pose: Pose<f64>) -> Result<(), PhysicsError> {
         let entry = self.entry(id)?;
         let at = to_rapier(&pose)?;
@@ -570,10 +606,16 @@ impl PhysicsWorld {
     /// object and every body in `no_contact_with` (the fingers), are off until it is detached.
     /// Attach the same object to a second holder to hold it with two grippers.
     ///
-    /// The joint is stiff (rapier's default joint softness, 10⁶ Hz) and solved with the contacts:
-    /// a held object lags its holder by the solver's residual, well under 1 mm for the bolt and
-    /// the 5 kg box (see the tests).
-    pub fn attach(&mut self, object: BodyId, holder: BodyId, no_contact_with: &[BodyId]) -> Result<(), PhysicsError> {
+    /// The joint is a critically damped spring of [`PhysicsConfig::grasp_frequency_hz`] in all six
+    /// directions (see [`DEFAULT_GRASP_FREQUENCY_HZ`] for why not a rigid weld): at 100 Hz a held
+    /// object lags its holder by under 0.1 mm and 1 mrad (the bolt carried at 0.1 m/s, the 5 kg
+    /// box lifted by two holders; see the tests). The frequency is read when the joint is made.
+    pub fn attach(
+        &mut self,
+        object: BodyId,
+        holder: BodyId,
+        no_contact_with: &[BodyId],
+    ) -> Result<(), PhysicsError> {
         let obj = self.entry(object)?;
         let hold = self.entry(holder)?;
         for &other in no_contact_with {
@@ -589,13 +631,15 @@ impl PhysicsWorld {
             return Err(PhysicsError::AlreadyAttached { object, holder });
         }
         let (obj_handle, hold_handle) = (obj.handle, hold.handle);
-        let (Some(obj_body), Some(hold_body)) = (self.bodies.get(obj_handle), self.bodies.get(hold_handle)) else {
+        let (Some(obj_body), Some(hold_body)) = (self.bodies.get(obj_handle), self.bodies.get(hold_handle))
+        else {
             return Err(PhysicsError::UnknownBody(object));
         };
         let relative = hold_body.position().inv_mul(obj_body.position());
         let joint = FixedJointBuilder::new()
             .local_frame1(relative)
             .local_frame2(RPose::IDENTITY)
+            .softness(SpringCoefficients::new(self.config.grasp_frequency_hz as f32, 1.0))
             .contacts_enabled(false);
         let joint = self.impulse_joints.insert(hold_handle, obj_handle, joint, true);
         self.attachments.push(Attachment {

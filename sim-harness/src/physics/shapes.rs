@@ -53,7 +53,7 @@ pub(crate) fn prepare(geometry: &Geometry) -> Option<PreparedShape> {
             })
         }
         Geometry::Capsule { radius, length } => {
-            if !positive(radius) || !(length.is_finite() && length >= 0.0) {
+            if !(positive(radius) && length.is_finite() && length >= 0.0) {
                 return None;
             }
             Some(PreparedShape {

@@ -89,7 +89,7 @@ fn parry_pose(pose: &Pose<f64>, fix: Option<Rot3>) -> ParryPose {
     );
     let mut q = Rot3::from_mat3(&m).normalize();
     if let Some(f) = fix {
-        q = q * f;
+        q *= f;
     }
     let t = pose.translation.vector;
     ParryPose::from_parts(Vec3::new(t.x as f32, t.y as f32, t.z as f32), q)

@@ -98,6 +98,21 @@ impl ContactModel {
         &self.self_pairs
     }
 
+    /// The touching self-collision pairs, as body indices (for diagnostics and pictures).
+    pub fn touching_self_pairs(&self, body_poses: &[Pose<f64>]) -> Vec<(usize, usize)> {
+        let posed: Vec<Vec<Posed>> = self
+            .body_shapes
+            .iter()
+            .zip(body_poses)
+            .map(|(shapes, pose)| shapes.iter().map(|(g, local)| Posed::new(g, &(pose * local))).collect())
+            .collect();
+        self.self_pairs
+            .iter()
+            .copied()
+            .filter(|&(i, j)| posed[i].iter().any(|x| posed[j].iter().any(|y| x.touches(y, 0.0))))
+            .collect()
+    }
+
     /// Classifies the contacts of the robot at `body_poses` with `objects`.
     pub fn classify(&self, body_poses: &[Pose<f64>], objects: &[ObjectState]) -> Contacts {
         let posed: Vec<Vec<Posed>> = self

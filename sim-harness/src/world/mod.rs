@@ -207,7 +207,7 @@ impl World {
         };
         world.refresh_poses();
         if fidelity == Fidelity::Dynamic {
-            world.dynamic = Some(Box::new(dynamic::DynamicBackend::new(&world)));
+            world.dynamic = dynamic::backend(&world).map(Box::new);
         }
         world
     }
@@ -287,6 +287,10 @@ impl World {
     pub fn base_pose(&self) -> Pose<f64> {
         RobotGeometry::base_pose(&self.robot)
     }
+    /// True when the rigid-body physics runs (dynamic fidelity and a scene it accepted).
+    pub fn physics_active(&self) -> bool {
+        self.dynamic.is_some()
+    }
     /// The command being executed.
     pub fn command(&self) -> &Command {
         &self.command
@@ -327,6 +331,16 @@ impl World {
     /// Contacts in the current configuration.
     pub fn contacts(&self) -> Contacts {
         self.contact_model.classify(&self.body_poses, &self.objects)
+    }
+
+    /// Names of the robot bodies in self-collision now (diagnostics).
+    pub fn self_collision_pairs(&self) -> Vec<(String, String)> {
+        let b = self.geometry.bodies();
+        self.contact_model
+            .touching_self_pairs(&self.body_poses)
+            .into_iter()
+            .map(|(i, j)| (b[i].link.clone(), b[j].link.clone()))
+            .collect()
     }
 
     /// Sets the command executed by the next [`World::advance`] calls.
