@@ -27,7 +27,7 @@ use marc_controller::task::{AgentRole, MAX_AGENTS, OBS_DIM, TaskId, WHEEL_ACTION
 use marc_ik::{ARM_DOF, Pose, ToolFrame};
 use nalgebra::{Matrix3, Point3, Vector3};
 
-use crate::world::{Command, Fidelity, RobotGeometry, World};
+use crate::world::{Command, Contacts, Fidelity, RobotGeometry, World};
 use rewards::{ArmTerms, BoxTerms};
 
 /// One decision step, s (the paper's 25 substeps of 1/240 s).
@@ -280,8 +280,8 @@ impl TaskEnv {
         self.info.object_collisions = contacts.arm_object;
         self.info.base_collision = contacts.base_object;
         let rewards = match self.task {
-            TaskId::BoxTransport => self.box_rewards(box_before),
-            _ => self.arm_rewards(),
+            TaskId::BoxTransport => self.box_rewards(box_before, &contacts),
+            _ => self.arm_rewards(&contacts),
         };
         let out_of_time = self.info.steps >= self.max_steps;
         let n = self.agents();
@@ -312,8 +312,7 @@ impl TaskEnv {
         ok
     }
 
-    fn arm_rewards(&mut self) -> [f32; MAX_AGENTS] {
-        let c = self.world.contacts();
+    fn arm_rewards(&mut self, c: &Contacts) -> [f32; MAX_AGENTS] {
         let tips = self.world.tools().fingertips.map(|t| t.translation.vector);
         let palms = self.world.tools().palms.map(|t| t.translation.vector);
         let mut terms = [ArmTerms::default(); 2];
@@ -422,8 +421,7 @@ impl TaskEnv {
         rotation_angle(&(target.rotation.inverse() * self.world.objects()[i].pose.rotation).into_inner())
     }
 
-    fn box_rewards(&mut self, box_before: Option<Vector3<f64>>) -> [f32; MAX_AGENTS] {
-        let c = self.world.contacts();
+    fn box_rewards(&mut self, box_before: Option<Vector3<f64>>, c: &Contacts) -> [f32; MAX_AGENTS] {
         let tips = self.world.tools().fingertips.map(|t| t.translation.vector);
         let d = [0, 1].map(|a| (tips[a] - self.target_point(a).coords).norm());
         let moved = match (box_before, self.own_object(0)) {

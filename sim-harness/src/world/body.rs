@@ -167,6 +167,16 @@ impl RobotGeometry {
         pose_xyz_yaw([state.base[0], state.base[1], 0.0], state.base[2])
     }
 
+    /// The tool frames of both arms only (world frame): the cheap part of [`Self::poses`].
+    pub fn tool_poses(&self, state: &RobotState) -> ToolPoses {
+        let base = Self::base_pose(state);
+        let tool = |a: usize, f: ToolFrame| base * self.arms[a].forward(&state.arm_q[a], f);
+        ToolPoses {
+            fingertips: [tool(0, ToolFrame::Fingertips), tool(1, ToolFrame::Fingertips)],
+            palms: [tool(0, ToolFrame::Palm), tool(1, ToolFrame::Palm)],
+        }
+    }
+
     /// World poses of every body's link frame, in [`RobotGeometry::bodies`] order, and the tool
     /// frames of both arms.
     pub fn poses(&self, state: &RobotState, out: &mut Vec<Pose<f64>>) -> ToolPoses {

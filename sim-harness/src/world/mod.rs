@@ -354,6 +354,10 @@ impl World {
         for _ in 0..periods {
             self.control_period();
         }
+        // The kinematic periods only kept the tool frames current.
+        if self.fidelity == Fidelity::Kinematic {
+            self.refresh_poses();
+        }
     }
 
     fn control_period(&mut self) {
@@ -420,7 +424,7 @@ impl World {
                 self.arm_qdot[arm][j] = step / dt;
             }
         }
-        self.refresh_poses();
+        self.tools = self.geometry.tool_poses(&self.robot);
         self.carry_held();
     }
 
