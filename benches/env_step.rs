@@ -44,13 +44,20 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let seconds = if quick { 0.3 } else { 1.5 };
     println!("env steps/s (batch of {ENVS}, random actions; one step = 0.1 s simulated)");
-    println!("| task | kinematic, 1 thread | kinematic, 2 threads | dynamic, 1 thread | dynamic, 2 threads |");
+    println!(
+        "| task | kinematic, 1 thread | kinematic, 2 threads | dynamic, 1 thread | dynamic, 2 threads |"
+    );
     println!("|---|---|---|---|---|");
     for task in TaskId::ALL {
-        let cells: Vec<String> = [(Fidelity::Kinematic, 1), (Fidelity::Kinematic, 2), (Fidelity::Dynamic, 1), (Fidelity::Dynamic, 2)]
-            .iter()
-            .map(|&(f, t)| format!("{:.0}", steps_per_second(task, f, t, seconds)))
-            .collect();
+        let cells: Vec<String> = [
+            (Fidelity::Kinematic, 1),
+            (Fidelity::Kinematic, 2),
+            (Fidelity::Dynamic, 1),
+            (Fidelity::Dynamic, 2),
+        ]
+        .iter()
+        .map(|&(f, t)| format!("{:.0}", steps_per_second(task, f, t, seconds)))
+        .collect();
         println!("| {task} | {} |", cells.join(" | "));
     }
 }

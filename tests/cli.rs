@@ -61,3 +61,32 @@ fn ik_command_reports_unreachable_targets() {
     assert!(!ok);
     assert!(err.contains("expected 7 joint values"), "{err}");
 }
+
+#[test]
+fn render_writes_a_png_of_the_scene() {
+    let out = std::env::temp_dir().join(format!("marc-render-test-{}.png", std::process::id()));
+    let path = out.to_str().expect("utf-8 temp path");
+    let (ok, stdout, stderr) =
+        marc(&["render", "--task", "box-transport", "--seed", "1", "--expert-steps", "5", "--out", path]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("t = 0.5 s"), "{stdout}");
+    let bytes = std::fs::read(&out).expect("png written");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(bytes.len() > 10_000, "a real picture, not an empty one: {} bytes", bytes.len());
+    let _ = std::fs::remove_file(&out);
+}
+
+#[test]
+fn render_refuses_an_unknown_task_by_name() {
+    let (ok, _, stderr) = marc(&["render", "--task", "juggling", "--out", "/nonexistent/x.png"]);
+    assert!(!ok);
+    assert!(stderr.contains("unknown task \"juggling\""), "{stderr}");
+}
+
+#[test]
+fn expert_prints_its_table() {
+    let (ok, stdout, stderr) =
+        marc(&["expert", "--task", "bolt-pick-place", "--mode", "kinematic", "--episodes", "3"]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("| bolt-pick-place | 100% |"), "{stdout}");
+}
