@@ -51,9 +51,9 @@ fn flag(b: bool) -> f64 {
     if b { 1.0 } else { 0.0 }
 }
 
-/// Eq. 6: `−φ1 d_O − φ2 d_T + φ3 v_og·v_gb − φ4 c_s − φ5 c_o − φ6 h_g + r_O + r_T`.
-pub fn task1(t: &ArmTerms) -> f64 {
-    let p = TASK1_PHI;
+/// The common form of Eq. 6 and 7: `−φ1 d_O − φ2 d_T + φ3 v_og·v_gb − φ4 c_s − φ5 c_o − φ6 x
+/// + r_O + r_T`, with `x` the task's sixth term.
+fn eq6_7(t: &ArmTerms, p: &[f64; 6]) -> f64 {
     -p[0] * t.d_object - p[1] * t.d_target + p[2] * t.alignment
         - p[3] * flag(t.self_collision)
         - p[4] * flag(t.object_collision)
@@ -62,15 +62,14 @@ pub fn task1(t: &ArmTerms) -> f64 {
         + flag(t.placed_now)
 }
 
+/// Eq. 6: `−φ1 d_O − φ2 d_T + φ3 v_og·v_gb − φ4 c_s − φ5 c_o − φ6 h_g + r_O + r_T`.
+pub fn task1(t: &ArmTerms) -> f64 {
+    eq6_7(t, &TASK1_PHI)
+}
+
 /// Eq. 7 with the sign fix: `... − 0.1 v_o + r_O + r_T`.
 pub fn task2(t: &ArmTerms) -> f64 {
-    let p = TASK2_PHI;
-    -p[0] * t.d_object - p[1] * t.d_target + p[2] * t.alignment
-        - p[3] * flag(t.self_collision)
-        - p[4] * flag(t.object_collision)
-        - p[5] * t.sixth
-        + flag(t.picked_now)
-        + flag(t.placed_now)
+    eq6_7(t, &TASK2_PHI)
 }
 
 /// Eq. 8 (left arm): `−φ1 d_O − φ2 d_T + φ3 v_og·v_gb − φ4 c_s − φ5 c_o + φ6 v_gl·v_gr + r_O + r_T`.

@@ -98,14 +98,18 @@ impl ContactModel {
         &self.self_pairs
     }
 
-    /// The touching self-collision pairs, as body indices (for diagnostics and pictures).
-    pub fn touching_self_pairs(&self, body_poses: &[Pose<f64>]) -> Vec<(usize, usize)> {
-        let posed: Vec<Vec<Posed>> = self
-            .body_shapes
+    /// Every robot body's shapes at `body_poses`.
+    fn posed_bodies(&self, body_poses: &[Pose<f64>]) -> Vec<Vec<Posed>> {
+        self.body_shapes
             .iter()
             .zip(body_poses)
             .map(|(shapes, pose)| shapes.iter().map(|(g, local)| Posed::new(g, &(pose * local))).collect())
-            .collect();
+            .collect()
+    }
+
+    /// The touching self-collision pairs, as body indices (for diagnostics and pictures).
+    pub fn touching_self_pairs(&self, body_poses: &[Pose<f64>]) -> Vec<(usize, usize)> {
+        let posed = self.posed_bodies(body_poses);
         self.self_pairs
             .iter()
             .copied()
@@ -115,12 +119,7 @@ impl ContactModel {
 
     /// Classifies the contacts of the robot at `body_poses` with `objects`.
     pub fn classify(&self, body_poses: &[Pose<f64>], objects: &[ObjectState]) -> Contacts {
-        let posed: Vec<Vec<Posed>> = self
-            .body_shapes
-            .iter()
-            .zip(body_poses)
-            .map(|(shapes, pose)| shapes.iter().map(|(g, local)| Posed::new(g, &(pose * local))).collect())
-            .collect();
+        let posed = self.posed_bodies(body_poses);
         let object_posed: Vec<Vec<Posed>> = self
             .object_parts
             .iter()
