@@ -23,6 +23,7 @@ pub mod render;
 pub mod rng;
 pub mod robot;
 pub mod scene;
+pub mod train;
 pub mod vec_env;
 pub mod world;
 

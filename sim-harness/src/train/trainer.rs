@@ -1,0 +1,495 @@
+//! The training loop: rollouts of `M` environment steps from the vectorised environments,
+//! then `K` epochs of `n` mini-batches of PPO updates per agent.
+//!
+//! Determinism: the environments are bit-identical for any thread count (see `vec_env`), the
+//! policies are evaluated and updated on the calling thread in a fixed order, and every random
+//! number comes from the run's seed; so a seed reproduces the run bit for bit, and a resumed
+//! run continues as the uninterrupted one would.
+
+use marc_controller::RobotArms;
+use marc_controller::base::SHIPPED_WHEELS;
+use marc_controller::policy::tanh;
+use marc_controller::task::{AgentRole, MAX_AGENTS, OBS_DIM, TaskId};
+
+use super::adam::clip_grad_norm;
+use super::checkpoint::{AdamState, AgentCheckpoint, CHECKPOINT_FORMAT, Checkpoint, ObsStats};
+use super::config::TrainConfig;
+use super::net::{Activations, MlpShape, backward, forward, forward_one};
+use super::ppo::{entropy, gae, log_prob, normalise, surrogate};
+use crate::env::{DECISION_DT_S, TaskEnv};
+use crate::rng::Rng;
+use crate::vec_env::{ACTION_SLOTS, VecEnv};
+use crate::world::Fidelity;
+
+/// The wheel agent's speed scale, rad/s: 4 rad/s on a 0.15 m wheel is 0.6 m/s, just above the
+/// base's 0.5 m/s limit.
+pub const WHEEL_SPEED_SCALE_RAD_S: f32 = 4.0;
+/// Observation clip after normalisation (the controller's `OBS_CLIP`).
+const OBS_CLIP: f32 = marc_controller::policy::OBS_CLIP;
+/// Observation standard deviations are floored at this (a constant entry stays finite).
+const MIN_STD: f64 = 1e-2;
+
+/// One agent's learner.
+#[derive(Clone, Debug)]
+struct Learner {
+    role: AgentRole,
+    actor_shape: MlpShape,
+    critic_shape: MlpShape,
+    actor: Vec<f32>,
+    log_std: Vec<f32>,
+    critic: Vec<f32>,
+    actor_adam: AdamState,
+    critic_adam: AdamState,
+    stats: ObsStats,
+    /// The normalisation in force (frozen for a rollout and its update).
+    norm_mean: Vec<f32>,
+    norm_std: Vec<f32>,
+    scale: Vec<f32>,
+}
+
+impl Learner {
+    fn new(role: AgentRole, hidden: usize, init_log_std: f32, rng: &mut Rng) -> Self {
+        let k = role.action_dim();
+        let actor_shape = MlpShape { input: OBS_DIM, hidden, output: k };
+        let critic_shape = MlpShape { input: OBS_DIM, hidden, output: 1 };
+        let scale = action_scale(role);
+        let actor = actor_shape.init(rng, 0.01);
+        let critic = critic_shape.init(rng, 1.0);
+        Learner {
+            role,
+            actor_adam: AdamState::new(actor.len() + k),
+            critic_adam: AdamState::new(critic.len()),
+            actor,
+            log_std: vec![init_log_std; k],
+            critic,
+            actor_shape,
+            critic_shape,
+            stats: ObsStats { count: 0.0, mean: vec![0.0; OBS_DIM], m2: vec![0.0; OBS_DIM] },
+            norm_mean: vec![0.0; OBS_DIM],
+            norm_std: vec![1.0; OBS_DIM],
+            scale,
+        }
+    }
+
+    fn normalise(&self, raw: &[f32; OBS_DIM]) -> [f32; OBS_DIM] {
+        let mut out = [0.0f32; OBS_DIM];
+        for j in 0..OBS_DIM {
+            out[j] = ((raw[j] - self.norm_mean[j]) / self.norm_std[j]).clamp(-OBS_CLIP, OBS_CLIP);
+        }
+        out
+    }
+
+    fn observe(&mut self, raw: &[f32; OBS_DIM]) {
+        let s = &mut self.stats;
+        s.count += 1.0;
+        for j in 0..OBS_DIM {
+            let x = f64::from(raw[j]);
+            let d = x - s.mean[j];
+            s.mean[j] += d / s.count;
+            s.m2[j] += d * (x - s.mean[j]);
+        }
+    }
+
+    fn freeze_normalisation(&mut self) {
+        let s = &self.stats;
+        if s.count < 2.0 {
+            return;
+        }
+        for j in 0..OBS_DIM {
+            self.norm_mean[j] = s.mean[j] as f32;
+            self.norm_std[j] = (s.m2[j] / s.count).sqrt().max(MIN_STD) as f32;
+        }
+    }
+}
+
+/// Command scales of an agent: arms move at most their speed limit over a decision step;
+/// the wheels steer within ±π/2 and turn at most [`WHEEL_SPEED_SCALE_RAD_S`].
+pub fn action_scale(role: AgentRole) -> Vec<f32> {
+    let arms = RobotArms::<f32>::shipped();
+    let dt = DECISION_DT_S as f32;
+    match (role, arms) {
+        (AgentRole::LeftArm, Ok(a)) => a.left.speed_limits().iter().map(|v| v * dt).collect(),
+        (AgentRole::RightArm, Ok(a)) => a.right.speed_limits().iter().map(|v| v * dt).collect(),
+        (AgentRole::Wheels, _) => {
+            let steer = SHIPPED_WHEELS.iter().map(|w| w.steer_limit as f32);
+            steer.chain([WHEEL_SPEED_SCALE_RAD_S; 4]).collect()
+        }
+        _ => vec![0.1; role.action_dim()],
+    }
+}
+
+/// Per-update statistics.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UpdateStats {
+    /// Environment steps so far.
+    pub env_steps: u64,
+    /// Episodes that ended during the rollout.
+    pub episodes: u32,
+    /// Mean return per agent of those episodes.
+    pub mean_return: Vec<f32>,
+    /// Fraction of those episodes with each arm's pick-up (task 4: success).
+    pub pick_rate: [f32; 2],
+    /// Fraction with each arm's placement (task 4: success).
+    pub place_rate: [f32; 2],
+    /// Mean policy loss, value loss and entropy over the update's mini-batches (first agent).
+    pub losses: [f32; 3],
+}
+
+/// A PPO run.
+#[derive(Clone, Debug)]
+pub struct Trainer {
+    config: TrainConfig,
+    task: TaskId,
+    envs: VecEnv,
+    learners: Vec<Learner>,
+    rng: Rng,
+    obs: Vec<[[f32; OBS_DIM]; MAX_AGENTS]>,
+    /// Per env: whether each agent is still acting in the current episode.
+    active: Vec<[bool; MAX_AGENTS]>,
+    returns: Vec<[f32; MAX_AGENTS]>,
+    env_steps: u64,
+    updates: u64,
+    wall_s: f64,
+}
+
+/// The rollout of one update, agent-major.
+struct Rollout {
+    obs: Vec<Vec<[f32; OBS_DIM]>>,
+    u: Vec<Vec<f32>>,
+    log_prob: Vec<Vec<f32>>,
+    value: Vec<Vec<f32>>,
+    reward: Vec<Vec<f32>>,
+    terminal: Vec<Vec<bool>>,
+    valid: Vec<Vec<bool>>,
+}
+
+impl Trainer {
+    /// A fresh run.
+    pub fn new(config: TrainConfig) -> Result<Self, String> {
+        config.check()?;
+        let task =
+            TaskId::from_name(&config.task).ok_or_else(|| format!("unknown task {:?}", config.task))?;
+        let env = TaskEnv::shipped(task, Fidelity::Kinematic).map_err(|e| e.to_string())?;
+        let mut rng = Rng::new(config.seed);
+        let learners = task
+            .agents()
+            .iter()
+            .map(|r| Learner::new(*r, config.hidden, config.init_log_std, &mut rng))
+            .collect();
+        let mut envs = VecEnv::new(&env, config.envs, config.threads, config.seed);
+        let obs = envs.reset();
+        let n = config.envs;
+        Ok(Trainer {
+            config,
+            task,
+            envs,
+            learners,
+            rng,
+            obs,
+            active: vec![[true; MAX_AGENTS]; n],
+            returns: vec![[0.0; MAX_AGENTS]; n],
+            env_steps: 0,
+            updates: 0,
+            wall_s: 0.0,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+    /// Environment steps so far.
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+    /// Updates so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+    /// Total updates of the run.
+    pub fn total_updates(&self) -> u64 {
+        self.config.total_steps.div_ceil((self.config.rollout_len() * self.config.envs) as u64)
+    }
+    /// True when the run has done its steps.
+    pub fn finished(&self) -> bool {
+        self.updates >= self.total_updates()
+    }
+    /// Adds wall time to the run's account.
+    pub fn add_wall_time(&mut self, s: f64) {
+        self.wall_s += s;
+    }
+
+    /// The deterministic command of agent `k` for raw observation `raw` (what the exported
+    /// bundle will compute): `tanh(mean(normalise(raw))) · scale`.
+    pub fn deterministic_action(&self, k: usize, raw: &[f32; OBS_DIM]) -> Vec<f32> {
+        let l = &self.learners[k];
+        let x = l.normalise(raw);
+        let h = l.actor_shape.hidden;
+        let (mut h1, mut h2, mut mean) = (vec![0.0; h], vec![0.0; h], vec![0.0; l.actor_shape.output]);
+        forward_one(&l.actor_shape, &l.actor, &x, &mut h1, &mut h2, &mut mean);
+        mean.iter().zip(&l.scale).map(|(m, s)| tanh(*m) * s).collect()
+    }
+
+    fn collect(&mut self) -> (Rollout, UpdateStats) {
+        let t_len = self.config.rollout_len();
+        let n_env = self.config.envs;
+        let agents = self.learners.len();
+        let cap = t_len * n_env;
+        let mut r = Rollout {
+            obs: vec![Vec::with_capacity(cap); agents],
+            u: vec![Vec::with_capacity(cap * 8); agents],
+            log_prob: vec![Vec::with_capacity(cap); agents],
+            value: vec![Vec::with_capacity(cap); agents],
+            reward: vec![Vec::with_capacity(cap); agents],
+            terminal: vec![Vec::with_capacity(cap); agents],
+            valid: vec![Vec::with_capacity(cap); agents],
+        };
+        let mut stats = UpdateStats { mean_return: vec![0.0; agents], ..Default::default() };
+        let (mut picks, mut places) = ([0u32; 2], [0u32; 2]);
+        let mut actions = vec![0.0f32; n_env * MAX_AGENTS * ACTION_SLOTS];
+        let mut raw_seen: Vec<Vec<[f32; OBS_DIM]>> = vec![Vec::new(); agents];
+        for _ in 0..t_len {
+            // Time-major within the rollout: index = t · n_env + e.
+            for e in 0..n_env {
+                for (a, l) in self.learners.iter().enumerate() {
+                    let raw = self.obs[e][a];
+                    let x = l.normalise(&raw);
+                    if self.active[e][a] {
+                        raw_seen[a].push(raw);
+                    }
+                    let h = l.actor_shape.hidden;
+                    let (mut h1, mut h2) = (vec![0.0; h], vec![0.0; h]);
+                    let mut mean = vec![0.0; l.actor_shape.output];
+                    forward_one(&l.actor_shape, &l.actor, &x, &mut h1, &mut h2, &mut mean);
+                    let mut v = [0.0f32];
+                    forward_one(&l.critic_shape, &l.critic, &x, &mut h1, &mut h2, &mut v);
+                    let u: Vec<f32> = mean
+                        .iter()
+                        .zip(&l.log_std)
+                        .map(|(m, ls)| m + ls.exp() * self.rng.normal() as f32)
+                        .collect();
+                    let lp = log_prob(&u, &mean, &l.log_std);
+                    let base = (e * MAX_AGENTS + a) * ACTION_SLOTS;
+                    for (j, (uj, s)) in u.iter().zip(&l.scale).enumerate() {
+                        actions[base + j] = tanh(*uj) * s;
+                    }
+                    r.obs[a].push(x);
+                    r.u[a].extend_from_slice(&u);
+                    r.log_prob[a].push(lp);
+                    r.value[a].push(v[0]);
+                    r.valid[a].push(self.active[e][a]);
+                }
+            }
+            let steps = self.envs.step(&actions);
+            for (e, s) in steps.iter().enumerate() {
+                for a in 0..agents {
+                    let reward = if self.active[e][a] { s.outcome.rewards[a] } else { 0.0 };
+                    r.reward[a].push(reward);
+                    r.terminal[a].push(s.outcome.done[a] || s.reset);
+                    self.returns[e][a] += reward;
+                }
+                if s.reset {
+                    stats.episodes += 1;
+                    for a in 0..agents {
+                        stats.mean_return[a] += self.returns[e][a];
+                    }
+                    let info = s.outcome.info;
+                    for arm in 0..2 {
+                        picks[arm] += u32::from(info.picked[arm]);
+                        places[arm] += u32::from(info.placed[arm]);
+                    }
+                    self.returns[e] = [0.0; MAX_AGENTS];
+                    self.active[e] = [true; MAX_AGENTS];
+                } else {
+                    for a in 0..agents {
+                        self.active[e][a] &= !s.outcome.done[a];
+                    }
+                }
+                self.obs[e] = s.outcome.observations;
+            }
+            self.env_steps += n_env as u64;
+        }
+        if stats.episodes > 0 {
+            let n = stats.episodes as f32;
+            stats.mean_return.iter_mut().for_each(|v| *v /= n);
+            stats.pick_rate = picks.map(|p| p as f32 / n);
+            stats.place_rate = places.map(|p| p as f32 / n);
+        }
+        for (l, seen) in self.learners.iter_mut().zip(&raw_seen) {
+            for raw in seen {
+                l.observe(raw);
+            }
+        }
+        stats.env_steps = self.env_steps;
+        (r, stats)
+    }
+
+    /// One update: a rollout, then PPO. Returns the rollout's statistics.
+    pub fn update(&mut self) -> UpdateStats {
+        let (rollout, mut stats) = self.collect();
+        let n_env = self.config.envs;
+        let t_len = self.config.rollout_len();
+        let c = self.config.clone();
+        let progress = self.updates as f32 / self.total_updates().max(1) as f32;
+        let lr = c.learning_rate * (1.0 - progress).max(0.0);
+        for a in 0..self.learners.len() {
+            // Bootstrap values of the states after the rollout.
+            let l = &self.learners[a];
+            let h = l.critic_shape.hidden;
+            let (mut h1, mut h2) = (vec![0.0; h], vec![0.0; h]);
+            let last: Vec<f32> = (0..n_env)
+                .map(|e| {
+                    let mut v = [0.0f32];
+                    forward_one(
+                        &l.critic_shape,
+                        &l.critic,
+                        &l.normalise(&self.obs[e][a]),
+                        &mut h1,
+                        &mut h2,
+                        &mut v,
+                    );
+                    v[0]
+                })
+                .collect();
+            // GAE per environment (its samples are strided by n_env).
+            let mut adv = vec![0.0f32; t_len * n_env];
+            let mut ret = vec![0.0f32; t_len * n_env];
+            for e in 0..n_env {
+                let idx: Vec<usize> = (0..t_len).map(|t| t * n_env + e).collect();
+                let rw: Vec<f32> = idx.iter().map(|&i| rollout.reward[a][i]).collect();
+                let vl: Vec<f32> = idx.iter().map(|&i| rollout.value[a][i]).collect();
+                let tm: Vec<bool> = idx.iter().map(|&i| rollout.terminal[a][i]).collect();
+                let (ad, rt) = gae(&rw, &vl, &tm, last[e], c.gamma, c.gae_lambda);
+                for (k, &i) in idx.iter().enumerate() {
+                    adv[i] = ad[k];
+                    ret[i] = rt[k];
+                }
+            }
+            let samples: Vec<usize> = (0..t_len * n_env).filter(|&i| rollout.valid[a][i]).collect();
+            let losses = self.ppo_epochs(a, &rollout, &samples, &adv, &ret, lr);
+            if a == 0 {
+                stats.losses = losses;
+            }
+        }
+        for l in &mut self.learners {
+            l.freeze_normalisation();
+        }
+        self.updates += 1;
+        stats
+    }
+
+    fn ppo_epochs(
+        &mut self,
+        a: usize,
+        r: &Rollout,
+        samples: &[usize],
+        adv: &[f32],
+        ret: &[f32],
+        lr: f32,
+    ) -> [f32; 3] {
+        let c = self.config.clone();
+        let mut order = samples.to_vec();
+        let mb_size = order.len().div_ceil(c.minibatches).max(1);
+        let mut sums = [0.0f32; 3];
+        let mut batches = 0u32;
+        let mut acts = Activations::default();
+        for _ in 0..c.epochs {
+            // Fisher-Yates with the run's RNG.
+            for i in (1..order.len()).rev() {
+                let j = (self.rng.next_u64() % (i as u64 + 1)) as usize;
+                order.swap(i, j);
+            }
+            for mb in order.chunks(mb_size) {
+                let l = &mut self.learners[a];
+                let k = l.actor_shape.output;
+                let b = mb.len();
+                let x: Vec<f32> = mb.iter().flat_map(|&i| r.obs[a][i]).collect();
+                let mut mb_adv: Vec<f32> = mb.iter().map(|&i| adv[i]).collect();
+                normalise(&mut mb_adv);
+                // Actor.
+                forward(&l.actor_shape, &l.actor, &x, b, &mut acts);
+                let mut d_mean = vec![0.0f32; b * k];
+                let mut d_log_std = vec![0.0f32; k];
+                let mut pg = 0.0f32;
+                for (s, &i) in mb.iter().enumerate() {
+                    let u = &r.u[a][i * k..(i + 1) * k];
+                    let g = surrogate(
+                        u,
+                        r.log_prob[a][i],
+                        mb_adv[s],
+                        &acts.out[s * k..(s + 1) * k],
+                        &l.log_std,
+                        c.clip,
+                    );
+                    pg += g.loss / b as f32;
+                    for j in 0..k {
+                        d_mean[s * k + j] = g.d_mean[j] / b as f32;
+                        d_log_std[j] += g.d_log_std[j] / b as f32;
+                    }
+                }
+                // Entropy bonus: −λ2·H, ∂H/∂log_std = 1.
+                d_log_std.iter_mut().for_each(|g| *g -= c.entropy_coef);
+                let mut grad = vec![0.0f32; l.actor.len() + k];
+                backward(&l.actor_shape, &l.actor, &acts, &d_mean, &mut grad[..l.actor.len()]);
+                grad[l.actor.len()..].copy_from_slice(&d_log_std);
+                clip_grad_norm(&mut grad, c.max_grad_norm);
+                let mut params: Vec<f32> = l.actor.iter().chain(&l.log_std).copied().collect();
+                l.actor_adam.step(&mut params, &grad, lr);
+                let n_actor = l.actor.len();
+                l.actor.copy_from_slice(&params[..n_actor]);
+                l.log_std.copy_from_slice(&params[n_actor..]);
+                // Critic: λ1 · mean((V − R)²).
+                forward(&l.critic_shape, &l.critic, &x, b, &mut acts);
+                let mut d_v = vec![0.0f32; b];
+                let mut vl = 0.0f32;
+                for (s, &i) in mb.iter().enumerate() {
+                    let e = acts.out[s] - ret[i];
+                    vl += e * e / b as f32;
+                    d_v[s] = 2.0 * c.value_coef * e / b as f32;
+                }
+                let mut grad = vec![0.0f32; l.critic.len()];
+                backward(&l.critic_shape, &l.critic, &acts, &d_v, &mut grad);
+                clip_grad_norm(&mut grad, c.max_grad_norm);
+                l.critic_adam.step(&mut l.critic, &grad, lr);
+                sums[0] += pg;
+                sums[1] += vl;
+                sums[2] += entropy(&l.log_std);
+                batches += 1;
+            }
+        }
+        sums.map(|s| s / batches.max(1) as f32)
+    }
+
+    /// The run as a checkpoint.
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            task: self.task.name().to_string(),
+            hidden: self.config.hidden,
+            obs_dim: OBS_DIM,
+            control_period_s: crate::world::CONTROL_DT_S as f32,
+            decimation: (DECISION_DT_S / crate::world::CONTROL_DT_S).round() as u16,
+            agents: self
+                .learners
+                .iter()
+                .map(|l| AgentCheckpoint {
+                    role: l.role.name().to_string(),
+                    actor: l.actor.clone(),
+                    log_std: l.log_std.clone(),
+                    critic: l.critic.clone(),
+                    obs_mean: l.norm_mean.clone(),
+                    obs_std: l.norm_std.clone(),
+                    action_scale: l.scale.clone(),
+                    actor_adam: l.actor_adam.clone(),
+                    critic_adam: l.critic_adam.clone(),
+                    obs_stats: l.stats.clone(),
+                })
+                .collect(),
+            seed: self.config.seed,
+            env_steps: self.env_steps,
+            updates: self.updates,
+            wall_s: self.wall_s,
+            rng_state: self.rng.state(),
+        }
+    }
+}
