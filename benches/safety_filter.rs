@@ -100,6 +100,7 @@ fn arm_input<'a>(
         base_prev: [0.0; 3],
         obstacles,
         held,
+        gripper_touches_obstacles: [false; 2],
     }
 }
 
@@ -176,6 +177,7 @@ fn pressing_sequence() -> Vec<CycleInput> {
             base_prev: [0.0; 3],
             obstacles: &obs,
             held: [Some(bolt), Some(bolt)],
+            gripper_touches_obstacles: [false; 2],
         });
         for (qa, va) in q.iter_mut().zip(r.qdot.iter()) {
             for (x, v) in qa.iter_mut().zip(va.iter()) {

@@ -8,6 +8,10 @@
 //! - `marc render`: draw a task's scene (top and side view) to a PNG, optionally after some
 //!   steps of the scripted expert.
 //! - `marc expert`: run the scripted expert over many seeds and print its success table.
+//! - `marc export`: a training checkpoint → a controller bundle, accepted by the controller's
+//!   own checks; `marc inspect`: a bundle's header, contents and the controller's verdict.
+//! - `marc train`: multi-agent PPO on a task (progress line, CSV log, checkpoints, resume).
+//! - `marc eval`: the controller in the loop against the harness: the paper's Table 3.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -40,6 +44,14 @@ enum Command {
     Render(commands::sim::RenderArgs),
     /// Run the scripted expert (analytic IK along waypoints) and print its success rates.
     Expert(commands::sim::ExpertArgs),
+    /// Export a training checkpoint as a controller bundle (checked by the controller itself).
+    Export(commands::export::ExportArgs),
+    /// Print a bundle's header, contents and the controller's verdict (exit 1 if refused).
+    Inspect(commands::export::InspectArgs),
+    /// Train a task's policies with multi-agent PPO.
+    Train(commands::train::TrainArgs),
+    /// Evaluate bundles with the controller in the loop (the paper's Table 3).
+    Eval(commands::eval::EvalArgs),
 }
 
 fn main() -> ExitCode {
@@ -50,6 +62,10 @@ fn main() -> ExitCode {
         Command::Ik(args) => commands::kinematics::ik(&args),
         Command::Render(args) => commands::sim::render_scene(&args),
         Command::Expert(args) => commands::sim::run_expert(&args),
+        Command::Export(args) => commands::export::export(&args),
+        Command::Inspect(args) => commands::export::inspect(&args),
+        Command::Train(args) => commands::train::run(&args),
+        Command::Eval(args) => commands::eval::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -19,6 +19,7 @@ use crate::bundle::{Bundle, BundleError, BundlePayload, PhaseParams};
 use crate::frames::{CommandFrame, CycleStatus, FRAME_OBSTACLES, Faults, ObstacleBox, SensorFrame};
 use crate::phase::{Phase, PhaseEvents, Side, gripper_closed, next_phase};
 use crate::policy::{ActionDecoder, Mlp, MlpScratch, Normalizer, ParamError};
+use crate::safety::filter::{FilterOutput, FilterReport};
 use crate::safety::geometry::{Capsule, Cuboid, Shape};
 use crate::safety::{
     FilterConfig, FilterInput, FilterOutcome, Obstacle, SHIPPED_COLLISION_MODEL, SafetyFilter,
@@ -173,6 +174,8 @@ pub struct Controller<'a> {
     /// Each arm's held object as a capsule in its link-7 frame (constant: the fingertip frame
     /// is fixed in link 7), used while the arm holds it.
     held: [Option<Capsule<f32>>; 2],
+    /// The safety filter runs (the default); off only for the evaluation's ablation.
+    filter_enabled: bool,
     cycle: u64,
 }
 
@@ -251,6 +254,7 @@ impl<'a> Controller<'a> {
             last_command: CommandFrame::default(),
             last_base: [0.0; 3],
             held,
+            filter_enabled: true,
             cycle: 0,
         })
     }
@@ -258,6 +262,13 @@ impl<'a> Controller<'a> {
     /// The task.
     pub fn task(&self) -> TaskId {
         self.task
+    }
+
+    /// Turns the safety filter off (`false`) or on: the evaluation's ablation, which shows what
+    /// the filter prevents. Off, the proposals go out as they are. Never switch it off on a
+    /// robot.
+    pub fn set_filter_enabled(&mut self, enabled: bool) {
+        self.filter_enabled = enabled;
     }
 
     /// Current phase of an arm.
@@ -332,7 +343,7 @@ impl<'a> Controller<'a> {
             if next != st.phase {
                 let line = match next {
                     Phase::Grasp | Phase::Receive => Some(self.line_to(tip_pose, object)),
-                    Phase::Place => Some(self.line_to(tip_pose, target)),
+                    Phase::Place => Some(self.place_line(tip_pose, side, frame, target)),
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
                     }
@@ -463,8 +474,33 @@ impl<'a> Controller<'a> {
             base_prev: self.last_base,
             obstacles: obstacles.get(..count).unwrap_or(&[]),
             held,
+            // The gripper's capsule bounds the whole gripper and reaches 10 cm past the
+            // fingertip centre: it would keep the fingers from any object on a table. The IK
+            // phases bring the gripper onto an object or set one down; while it holds one, the
+            // object's own capsule (which the fingers close around) keeps the margin instead.
+            gripper_touches_obstacles: self.state.map(|s| {
+                matches!(s.phase, Phase::Grasp | Phase::Place | Phase::Release | Phase::Receive)
+                    || s.phase.holds()
+            }),
         };
-        let out = self.filter.filter(&input);
+        let out = if self.filter_enabled {
+            self.filter.filter(&input)
+        } else {
+            FilterOutput {
+                qdot: input.qdot_ref,
+                base: input.base_ref.unwrap_or([0.0; 3]),
+                report: FilterReport {
+                    outcome: FilterOutcome::Solved,
+                    iterations: 0,
+                    active_constraints: 0,
+                    active_pairs: 0,
+                    pairs_in_qp: 0,
+                    pairs_truncated: false,
+                    smallest_distance: f32::INFINITY,
+                    intervened: false,
+                },
+            }
+        };
         let wheels = match input.base_ref {
             // Unchanged by the filter: the policy's own command, bit for bit.
             Some(proposed) if proposed == out.base => self.wheels,
@@ -617,6 +653,30 @@ impl<'a> Controller<'a> {
             (TaskId::BoxTransport, Side::Left) => (t(0), t(0)),
             (TaskId::BoxTransport, Side::Right) => (t(1), t(1)),
         }
+    }
+
+    /// The IK line that sets the held object down at `target`: the gripper turns so the
+    /// object stands upright again (its yaw kept), and the object's centre, not the fingertip
+    /// centre, ends on the target.
+    fn place_line(&self, tip: &Pose<f32>, side: Side, frame: &SensorFrame, target: [f32; 3]) -> IkLine {
+        let k = match (self.task, side) {
+            (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Right) => 1,
+            _ => 0,
+        };
+        let Some(object) = frame.objects.get(k) else { return self.line_to(tip, target) };
+        let [w, x, y, z] = object.rotation;
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        let r_obj = q.to_rotation_matrix();
+        let m = r_obj.matrix();
+        let yaw = libm::atan2f(m[(1, 0)], m[(0, 0)]);
+        let upright = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let correction = upright * r_obj.inverse();
+        let p_obj = Vector3::from(object.position);
+        let offset = correction * (p_obj - tip.translation.vector);
+        let goal_rotation = correction * tip.rotation;
+        let goal =
+            Pose::from_parts(nalgebra::Translation3::from(Vector3::from(target) - offset), goal_rotation);
+        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {

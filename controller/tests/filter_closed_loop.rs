@@ -155,6 +155,7 @@ fn run_scenarios(config: FilterConfig<f64>, count: usize, seed: u64) {
                 base_prev: [0.0; 3],
                 obstacles: &obstacles,
                 held: [None, None],
+                gripper_touches_obstacles: [false; 2],
             });
             if out.report.intervened {
                 interventions += 1;

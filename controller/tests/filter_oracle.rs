@@ -146,6 +146,7 @@ fn matches_clarabel_on_10000_robot_states() {
             base_prev: [0.0; 3],
             obstacles: &obstacles,
             held: s.held,
+            gripper_touches_obstacles: [false; 2],
         };
         f.build_problem(&input).expect("finite input");
         let p = f.problem().clone();
@@ -207,6 +208,7 @@ fn f32_filter_matches_clarabel_within_1e_4() {
             base_prev: [0.0; 3],
             obstacles: &obstacles,
             held,
+            gripper_touches_obstacles: [false; 2],
         };
         let out = f.filter(&input);
         // The oracle solves the f32 problem's data in f64.
@@ -290,6 +292,7 @@ fn safe_proposals_come_back_unchanged_and_outputs_are_feasible() {
             base_prev: [0.0; 3],
             obstacles: &obstacles,
             held: [None, None],
+            gripper_touches_obstacles: [false; 2],
         };
         f.build_problem(&input).expect("finite");
         let p = f.problem().clone();
@@ -334,6 +337,7 @@ fn non_finite_input_gives_the_braking_fallback() {
         base_prev: [0.0; 3],
         obstacles: &[],
         held: [None, None],
+        gripper_touches_obstacles: [false; 2],
     });
     assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::NonFiniteInput);
     // Brakes at 10 rad/s² for one 10 ms cycle: 0.5 -> 0.4 rad/s.
@@ -352,6 +356,7 @@ fn non_finite_input_gives_the_braking_fallback() {
         base_prev: [0.0; 3],
         obstacles: &bad_obstacle,
         held: [None, None],
+        gripper_touches_obstacles: [false; 2],
     });
     assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::NonFiniteInput);
     assert_eq!(out.qdot, [[0.0; ARM_DOF]; 2]);

@@ -10,7 +10,7 @@ fn main() {
     let start = std::time::Instant::now();
     while !t.finished() {
         let s = t.update();
-        if t.updates() % 10 == 0 {
+        if t.updates().is_multiple_of(10) {
             println!(
                 "{:>8} steps {:>6.0}/s ep {:>3} ret {:?} pick {:?} place {:?} loss {:?}",
                 s.env_steps,

@@ -15,6 +15,7 @@
 
 pub mod env;
 mod error;
+pub mod eval;
 pub mod expert;
 pub mod outcome;
 pub mod physics;

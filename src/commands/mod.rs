@@ -1,5 +1,8 @@
 //! The subcommands. Each returns `Err(message)` for the user; `main` prints it and exits 1.
 
+pub mod eval;
+pub mod export;
 pub mod kinematics;
 pub mod robot;
 pub mod sim;
+pub mod train;

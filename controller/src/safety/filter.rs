@@ -198,6 +198,10 @@ pub struct FilterInput<'a, T: Real> {
     pub obstacles: &'a [Obstacle<T>],
     /// Held object per arm: a capsule in that arm's link-7 frame.
     pub held: [Option<Capsule<T>>; ARMS],
+    /// Per arm: the gripper may touch the obstacles (an IK phase reaching an object on a table
+    /// or setting one down: its capsule, a bound of the whole gripper, reaches 10 cm past the
+    /// fingertip centre). Its other bodies keep their margins.
+    pub gripper_touches_obstacles: [bool; ARMS],
 }
 
 /// How the cycle's filter ended. Anything but `Solved` means the fallback was commanded.
@@ -676,8 +680,12 @@ impl<T: Real> SafetyFilter<T> {
                         collect.test(body, st);
                     }
                 }
+                let exempt =
+                    a == GRIPPER_BODY && input.gripper_touches_obstacles.get(arm).copied().unwrap_or(false);
                 for (ob, _) in obstacles.iter().flatten() {
-                    collect.test(body, ob);
+                    if !exempt {
+                        collect.test(body, ob);
+                    }
                 }
             }
             if let Some(h) = held {

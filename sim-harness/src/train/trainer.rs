@@ -3,8 +3,10 @@
 //!
 //! Determinism: the environments are bit-identical for any thread count (see `vec_env`), the
 //! policies are evaluated and updated on the calling thread in a fixed order, and every random
-//! number comes from the run's seed; so a seed reproduces the run bit for bit, and a resumed
-//! run continues as the uninterrupted one would.
+//! number comes from the run's seed; so a seed reproduces the run bit for bit. A resumed run
+//! restores the networks, optimiser states, normalisation statistics, counters and the RNG; its
+//! environments start fresh episodes (their states are not checkpointed), so it continues the
+//! learning, not the exact bit stream of an uninterrupted run.
 
 use marc_controller::RobotArms;
 use marc_controller::base::SHIPPED_WHEELS;
@@ -82,11 +84,11 @@ impl Learner {
     fn observe(&mut self, raw: &[f32; OBS_DIM]) {
         let s = &mut self.stats;
         s.count += 1.0;
-        for j in 0..OBS_DIM {
-            let x = f64::from(raw[j]);
-            let d = x - s.mean[j];
-            s.mean[j] += d / s.count;
-            s.m2[j] += d * (x - s.mean[j]);
+        for ((&r, mean), m2) in raw.iter().zip(s.mean.iter_mut()).zip(s.m2.iter_mut()) {
+            let x = f64::from(r);
+            let d = x - *mean;
+            *mean += d / s.count;
+            *m2 += d * (x - *mean);
         }
     }
 
@@ -192,6 +194,51 @@ impl Trainer {
             updates: 0,
             wall_s: 0.0,
         })
+    }
+
+    /// A run continuing from `checkpoint` with `config` (which must be for the same task and
+    /// network width).
+    pub fn resume(config: TrainConfig, checkpoint: &Checkpoint) -> Result<Self, String> {
+        let mut t = Trainer::new(config)?;
+        if checkpoint.task != t.task.name() || checkpoint.hidden != t.config.hidden {
+            return Err(format!(
+                "checkpoint is for {} (width {}), the config for {} (width {})",
+                checkpoint.task, checkpoint.hidden, t.config.task, t.config.hidden
+            ));
+        }
+        if checkpoint.agents.len() != t.learners.len() {
+            return Err("checkpoint has a different number of agents".into());
+        }
+        for (l, a) in t.learners.iter_mut().zip(&checkpoint.agents) {
+            let ok = a.actor.len() == l.actor.len()
+                && a.critic.len() == l.critic.len()
+                && a.log_std.len() == l.log_std.len()
+                && a.obs_mean.len() == OBS_DIM
+                && a.obs_std.len() == OBS_DIM
+                && a.actor_adam.m.len() == l.actor.len() + l.log_std.len()
+                && a.critic_adam.m.len() == l.critic.len();
+            if !ok || a.role != l.role.name() {
+                return Err(format!("checkpoint agent {} does not fit the networks", a.role));
+            }
+            l.actor.clone_from(&a.actor);
+            l.log_std.clone_from(&a.log_std);
+            l.critic.clone_from(&a.critic);
+            l.norm_mean.clone_from(&a.obs_mean);
+            l.norm_std.clone_from(&a.obs_std);
+            l.actor_adam = a.actor_adam.clone();
+            l.critic_adam = a.critic_adam.clone();
+            l.stats = a.obs_stats.clone();
+        }
+        t.rng = Rng::from_state(checkpoint.rng_state);
+        t.env_steps = checkpoint.env_steps;
+        t.updates = checkpoint.updates;
+        t.wall_s = checkpoint.wall_s;
+        Ok(t)
+    }
+
+    /// Wall time spent training, s (resumed runs included).
+    pub fn wall_s(&self) -> f64 {
+        self.wall_s
     }
 
     /// The configuration.
@@ -354,12 +401,12 @@ impl Trainer {
             // GAE per environment (its samples are strided by n_env).
             let mut adv = vec![0.0f32; t_len * n_env];
             let mut ret = vec![0.0f32; t_len * n_env];
-            for e in 0..n_env {
+            for (e, &last_value) in last.iter().enumerate() {
                 let idx: Vec<usize> = (0..t_len).map(|t| t * n_env + e).collect();
                 let rw: Vec<f32> = idx.iter().map(|&i| rollout.reward[a][i]).collect();
                 let vl: Vec<f32> = idx.iter().map(|&i| rollout.value[a][i]).collect();
                 let tm: Vec<bool> = idx.iter().map(|&i| rollout.terminal[a][i]).collect();
-                let (ad, rt) = gae(&rw, &vl, &tm, last[e], c.gamma, c.gae_lambda);
+                let (ad, rt) = gae(&rw, &vl, &tm, last_value, c.gamma, c.gae_lambda);
                 for (k, &i) in idx.iter().enumerate() {
                     adv[i] = ad[k];
                     ret[i] = rt[k];

@@ -1,0 +1,132 @@
+//! Evaluation with the controller in the loop (the paper's Table 3 protocol, done the way the
+//! robot would run): every 10 ms the world is read into a [`SensorFrame`], the no_std
+//! [`Controller`] answers with a [`CommandFrame`] (policies → phase machine → IK for the last
+//! 10 cm → safety filter), and the command drives the world. The episode is judged by
+//! [`crate::outcome::Monitor`], the same judge as for the scripted expert.
+
+use std::time::Instant;
+
+use marc_controller::frames::{FRAME_OBSTACLES, ObstacleBox, WirePose};
+use marc_controller::task::observation::quaternion_of;
+use marc_controller::{CommandFrame, Controller, Faults, SensorFrame};
+use marc_ik::ARM_DOF;
+
+use crate::outcome::{EpisodeOutcome, Monitor};
+use crate::scene::FixedRole;
+use crate::world::{CONTROL_DT_S, Command, World};
+
+/// What the controller did over an episode.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ControllerStats {
+    /// Control cycles run.
+    pub cycles: u64,
+    /// Cycles with an IK failure fault.
+    pub ik_failures: u64,
+    /// Cycles where the safety filter changed the proposal.
+    pub filter_interventions: u64,
+    /// Cycles where the filter fell back to braking.
+    pub filter_fallbacks: u64,
+    /// Cycles with any fault.
+    pub faulted_cycles: u64,
+    /// Wall time of each `Controller::step`, ns (on this machine, in this process).
+    pub cycle_ns: Vec<u64>,
+}
+
+impl ControllerStats {
+    /// Adds another episode's counts.
+    pub fn merge(&mut self, other: &ControllerStats) {
+        self.cycles += other.cycles;
+        self.ik_failures += other.ik_failures;
+        self.filter_interventions += other.filter_interventions;
+        self.filter_fallbacks += other.filter_fallbacks;
+        self.faulted_cycles += other.faulted_cycles;
+        self.cycle_ns.extend_from_slice(&other.cycle_ns);
+    }
+}
+
+fn f3(v: &nalgebra::Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// The sensor frame of `world` now (base frame, f32), numbered `sequence`.
+pub fn sensor_frame(world: &World, sequence: u32) -> SensorFrame {
+    let to_base = world.base_pose().inverse();
+    let mut frame = SensorFrame {
+        sequence,
+        timestamp_us: 1_000_000 + u64::from(sequence) * (CONTROL_DT_S * 1e6).round() as u64,
+        arm_q: world.robot().arm_q.map(|q| q.map(|v| v as f32)),
+        arm_qdot: world.arm_qdot().map(|q| q.map(|v| v as f32)),
+        ..SensorFrame::default()
+    };
+    for k in 0..4 {
+        frame.wheels[k] = world.robot().steer[k] as f32;
+        frame.wheels[4 + k] = world.robot().wheel_speed[k] as f32;
+    }
+    for slot in 0..2 {
+        if let Some(i) = world.scene().objects.iter().position(|o| o.slot == slot) {
+            let p = to_base * world.objects()[i].pose;
+            let r = p.rotation.matrix().map(|x| x as f32);
+            frame.objects[slot] =
+                WirePose { position: f3(&p.translation.vector), rotation: quaternion_of(&r) };
+        }
+        if let Some(t) = world.target_position(slot) {
+            frame.targets[slot] = f3(&(to_base * t).coords);
+        }
+    }
+    let mut count = 0usize;
+    for f in world.scene().fixed.iter().filter(|f| f.role != FixedRole::Floor).take(FRAME_OBSTACLES) {
+        let p = to_base * f.pose;
+        let m = p.rotation.matrix();
+        frame.obstacles[count] = ObstacleBox {
+            center: f3(&p.translation.vector),
+            half_extents: f.size.map(|s| (0.5 * s) as f32),
+            yaw: m[(1, 0)].atan2(m[(0, 0)]) as f32,
+        };
+        count += 1;
+    }
+    frame.obstacle_count = count as u8;
+    frame
+}
+
+/// The world command of a controller command.
+pub fn world_command(command: &CommandFrame) -> Command {
+    let mut q = [[0.0f64; ARM_DOF]; 2];
+    for (qa, ca) in q.iter_mut().zip(&command.arm_q_target) {
+        for (v, c) in qa.iter_mut().zip(ca) {
+            *v = f64::from(*c);
+        }
+    }
+    Command { arm_q_target: q, gripper_closed: command.gripper_closed, wheels: command.wheels.map(f64::from) }
+}
+
+/// Runs one episode of `controller` (reset first) on `world` (reset by the caller) for at most
+/// `max_s` simulated seconds.
+pub fn run_episode(
+    world: &mut World,
+    controller: &mut Controller<'_>,
+    max_s: f64,
+) -> (EpisodeOutcome, ControllerStats) {
+    controller.reset();
+    let mut monitor = Monitor::new(world);
+    let mut stats = ControllerStats::default();
+    let periods = (max_s / CONTROL_DT_S).ceil() as u32;
+    for k in 0..periods {
+        let frame = sensor_frame(world, k + 1);
+        let t0 = Instant::now();
+        let command = controller.step(&frame);
+        stats.cycle_ns.push(t0.elapsed().as_nanos() as u64);
+        let s = &command.status;
+        stats.cycles += 1;
+        stats.ik_failures += u64::from(s.faults.contains(Faults::IK_FAILED));
+        stats.filter_fallbacks += u64::from(s.faults.contains(Faults::FILTER_FALLBACK));
+        stats.filter_interventions += u64::from(s.intervened);
+        stats.faulted_cycles += u64::from(s.faults != Faults::NONE);
+        world.set_command(world_command(&command));
+        world.advance(CONTROL_DT_S);
+        monitor.observe(world);
+        if monitor.finished(world) {
+            break;
+        }
+    }
+    (monitor.outcome(world), stats)
+}

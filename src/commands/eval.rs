@@ -1,0 +1,141 @@
+//! `marc eval`: the paper's Table 3 with the controller in the loop.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use marc_controller::Controller;
+use marc_controller::task::TaskId;
+use marc_sim::env::TaskEnv;
+use marc_sim::eval::{ControllerStats, run_episode};
+use marc_sim::world::Fidelity;
+
+/// `marc eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Task name, or `all`.
+    #[arg(long, default_value = "all")]
+    task: String,
+    /// Episodes per task (seeds 0..episodes, offset by --seed).
+    #[arg(long, default_value_t = 100)]
+    episodes: u64,
+    /// First seed.
+    #[arg(long, default_value_t = 1_000_000)]
+    seed: u64,
+    /// kinematic or dynamic.
+    #[arg(long, default_value = "dynamic")]
+    mode: String,
+    /// Bundle file (default: policy-export/bundles/<task>.bundle).
+    #[arg(long)]
+    bundle: Option<PathBuf>,
+    /// Turn the safety filter off (the ablation).
+    #[arg(long)]
+    no_filter: bool,
+    /// Simulated time limit per episode, s.
+    #[arg(long, default_value_t = 10.0)]
+    max_time: f64,
+    /// Write the table as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+/// The shipped bundle of a task.
+pub fn shipped_bundle(task: TaskId) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("policy-export")
+        .join("bundles")
+        .join(format!("{}.bundle", task.name()))
+}
+
+fn percentile(sorted: &[u64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let k = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted[k.min(sorted.len() - 1)] as f64 / 1000.0
+}
+
+pub fn run(args: &EvalArgs) -> Result<(), String> {
+    let tasks = if args.task == "all" {
+        TaskId::ALL.to_vec()
+    } else {
+        vec![TaskId::from_name(&args.task).ok_or_else(|| format!("unknown task {:?}", args.task))?]
+    };
+    let fidelity = Fidelity::from_name(&args.mode).ok_or_else(|| format!("unknown mode {:?}", args.mode))?;
+    let mut rows = Vec::new();
+    println!(
+        "evaluation, {} mode, filter {}, {} episodes per task (seeds {}..{})",
+        args.mode,
+        if args.no_filter { "off" } else { "on" },
+        args.episodes,
+        args.seed,
+        args.seed + args.episodes
+    );
+    println!(
+        "| task | pick-up L / R (%) | placement L / R (%) | success L / R (%) | self-collisions / episode | object collisions / episode | IK failures | filter interventions / fallbacks (cycles) | cycle µs mean / p99 / max |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for task in tasks {
+        let path = args.bundle.clone().unwrap_or_else(|| shipped_bundle(task));
+        let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut controller =
+            Controller::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        if controller.task() != task {
+            return Err(format!("{} is a bundle for {}, not {task}", path.display(), controller.task()));
+        }
+        controller.set_filter_enabled(!args.no_filter);
+        let mut env = TaskEnv::shipped(task, fidelity).map_err(|e| e.to_string())?;
+        let started = Instant::now();
+        let mut totals = ControllerStats::default();
+        let (mut picked, mut placed, mut success) = ([0u64; 2], [0u64; 2], [0u64; 2]);
+        let (mut selfc, mut objc) = (0u64, 0u64);
+        for k in 0..args.episodes {
+            env.reset(args.seed + k);
+            let (o, s) = run_episode(env.world_mut(), &mut controller, args.max_time);
+            totals.merge(&s);
+            for a in 0..2 {
+                picked[a] += u64::from(o.picked[a]);
+                placed[a] += u64::from(o.placed[a]);
+                success[a] += u64::from(o.success[a]);
+            }
+            selfc += u64::from(o.self_collisions);
+            objc += u64::from(o.object_collisions[0] + o.object_collisions[1] + o.base_collisions);
+        }
+        let n = args.episodes.max(1) as f64;
+        let pct = |v: u64| 100.0 * v as f64 / n;
+        let mut ns = totals.cycle_ns.clone();
+        ns.sort_unstable();
+        let mean_us = ns.iter().sum::<u64>() as f64 / ns.len().max(1) as f64 / 1000.0;
+        let row = serde_json::json!({
+            "task": task.name(), "mode": args.mode, "filter": !args.no_filter, "episodes": args.episodes, "first_seed": args.seed,
+            "pick_up": [pct(picked[0]), pct(picked[1])], "placement": [pct(placed[0]), pct(placed[1])], "success": [pct(success[0]), pct(success[1])],
+            "self_collisions_per_episode": selfc as f64 / n, "object_collisions_per_episode": objc as f64 / n,
+            "ik_failure_cycles": totals.ik_failures, "filter_interventions": totals.filter_interventions, "filter_fallbacks": totals.filter_fallbacks,
+            "cycle_us": {"mean": mean_us, "p99": percentile(&ns, 0.99), "max": percentile(&ns, 1.0)},
+            "wall_s": started.elapsed().as_secs_f64(), "bundle": path.display().to_string(),
+        });
+        println!(
+            "| {task} | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} / {:.0} | {:.2} | {:.2} | {} | {} / {} | {:.1} / {:.1} / {:.1} |",
+            pct(picked[0]),
+            pct(picked[1]),
+            pct(placed[0]),
+            pct(placed[1]),
+            pct(success[0]),
+            pct(success[1]),
+            selfc as f64 / n,
+            objc as f64 / n,
+            totals.ik_failures,
+            totals.filter_interventions,
+            totals.filter_fallbacks,
+            mean_us,
+            percentile(&ns, 0.99),
+            percentile(&ns, 1.0)
+        );
+        rows.push(row);
+    }
+    if let Some(p) = &args.json {
+        let text = serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?;
+        std::fs::write(p, text).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    Ok(())
+}
