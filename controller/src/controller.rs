@@ -342,7 +342,8 @@ impl<'a> Controller<'a> {
             let next = next_phase(self.task, side, st.phase, &events);
             if next != st.phase {
                 let line = match next {
-                    Phase::Grasp | Phase::Receive => Some(self.line_to(tip_pose, object)),
+                    Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
+                    Phase::Receive => Some(self.line_to(tip_pose, object)),
                     Phase::Place => Some(self.place_line(tip_pose, side, frame, target)),
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
@@ -653,6 +654,35 @@ impl<'a> Controller<'a> {
             (TaskId::BoxTransport, Side::Left) => (t(0), t(0)),
             (TaskId::BoxTransport, Side::Right) => (t(1), t(1)),
         }
+    }
+
+    /// The IK line that takes the fingertips to `point` and turns the gripper to point straight
+    /// down onto the object: along an upright bolt's axis (keeping the gripper's yaw), across
+    /// the plate's handle or the box's handle bar (the fingers straddle the bar, which runs
+    /// along the object's x axis; of the two such yaws the one nearer the current is taken).
+    fn grasp_line(&self, tip: &Pose<f32>, side: Side, frame: &SensorFrame, point: [f32; 3]) -> IkLine {
+        let x_axis = tip.rotation.matrix().column(0).into_owned();
+        let current_yaw = libm::atan2f(x_axis.y, x_axis.x);
+        let across_bar = match (self.task, side) {
+            (TaskId::BeamPlate, Side::Left) | (TaskId::BoxTransport, _) => frame.objects.first(),
+            _ => None,
+        };
+        let yaw = match across_bar {
+            Some(object) => {
+                let [w, x, y, z] = object.rotation;
+                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+                let m = q.to_rotation_matrix().into_inner();
+                let bar = libm::atan2f(m[(1, 0)], m[(0, 0)]);
+                let flipped = bar + core::f32::consts::PI;
+                let off = |a: f32| libm::fabsf(libm::remainderf(a - current_yaw, core::f32::consts::TAU));
+                if off(bar) <= off(flipped) { bar } else { flipped }
+            }
+            None => current_yaw,
+        };
+        let down = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
+            * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI);
+        let goal = Pose::from_parts(nalgebra::Translation3::from(Vector3::from(point)), down);
+        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
 
     /// The IK line that sets the held object down at `target`: the gripper turns so the

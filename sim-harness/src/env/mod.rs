@@ -316,9 +316,10 @@ impl TaskEnv {
         let tips = self.world.tools().fingertips.map(|t| t.translation.vector);
         let palms = self.world.tools().palms.map(|t| t.translation.vector);
         let mut terms = [ArmTerms::default(); 2];
-        for (t, &hit) in terms.iter_mut().zip(&c.arm_object) {
+        for ((t, &hit), &held_hit) in terms.iter_mut().zip(&c.arm_object).zip(&c.held_object) {
             t.self_collision = c.self_collision();
-            t.object_collision = hit;
+            // c_o: the arm, or the object it carries, touches what it should not.
+            t.object_collision = hit || held_hit;
         }
         // Grants first (this step's r_O and r_T), then the distances of the new state.
         for arm in 0..2 {

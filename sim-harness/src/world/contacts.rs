@@ -9,8 +9,9 @@
 //! - **Base collision** (the wheel agent's `c_o`, task 4): the base or a wheel touches an
 //!   object or a fixed body other than the floor.
 //!
-//! A held object's own contacts (a bolt set down on the platform) are not collisions of the
-//! robot: the paper counts the robot's contacts.
+//! A held object's own contacts (a bolt set down on the platform, or carried into the UGV's
+//! edge) are not collisions of the robot, which is what the paper counts; they are reported
+//! apart (`held_object`), and training penalises them as `c_o` so policies carry objects clear.
 
 use marc_ik::Pose;
 
@@ -29,6 +30,9 @@ pub struct Contacts {
     pub arm_object: [bool; 2],
     /// The base or a wheel touches an object or a fixed body other than the floor.
     pub base_object: bool,
+    /// Per arm: the object it holds touches a fixed body, the other arm, or another object
+    /// (a penalty in training, so policies carry objects clear; not a robot collision).
+    pub held_object: [bool; 2],
 }
 
 impl Contacts {
@@ -131,6 +135,22 @@ impl ContactModel {
         for &(i, j) in &self.self_pairs {
             if touch(&posed[i], &posed[j]) {
                 out.self_pairs += 1;
+            }
+        }
+        for (i, (o, parts)) in objects.iter().zip(&object_posed).enumerate() {
+            for (arm, held) in o.held.iter().enumerate() {
+                if held.is_none() || out.held_object[arm] {
+                    continue;
+                }
+                let fixed_hit = self.fixed.iter().any(|(f, _)| parts.iter().any(|s| s.touches(f, 0.0)));
+                let other_arm = self
+                    .parts
+                    .iter()
+                    .zip(&posed)
+                    .any(|(p, shapes)| p.arm() == Some(1 - arm) && touch(shapes, parts));
+                let other_object =
+                    object_posed.iter().enumerate().any(|(j, other)| j != i && touch(parts, other));
+                out.held_object[arm] = fixed_hit || other_arm || other_object;
             }
         }
         for (b, part) in self.parts.iter().enumerate() {
