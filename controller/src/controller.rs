@@ -669,10 +669,7 @@ impl<'a> Controller<'a> {
         };
         let yaw = match across_bar {
             Some(object) => {
-                let [w, x, y, z] = object.rotation;
-                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-                let m = q.to_rotation_matrix().into_inner();
-                let bar = libm::atan2f(m[(1, 0)], m[(0, 0)]);
+                let bar = yaw_of(object.rotation);
                 let flipped = bar + core::f32::consts::PI;
                 let off = |a: f32| libm::fabsf(libm::remainderf(a - current_yaw, core::f32::consts::TAU));
                 if off(bar) <= off(flipped) { bar } else { flipped }
@@ -697,8 +694,7 @@ impl<'a> Controller<'a> {
         let [w, x, y, z] = object.rotation;
         let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
         let r_obj = q.to_rotation_matrix();
-        let m = r_obj.matrix();
-        let yaw = libm::atan2f(m[(1, 0)], m[(0, 0)]);
+        let yaw = yaw_of(object.rotation);
         let upright = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
         let correction = upright * r_obj.inverse();
         let p_obj = Vector3::from(object.position);
@@ -714,6 +710,11 @@ impl<'a> Controller<'a> {
         let goal = pose(*from.rotation.matrix(), Vector3::new(x, y, z));
         IkLine::new(*from, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
+}
+
+/// The yaw (rotation of the x axis about z, rad) of the unit quaternion `(w, x, y, z)`.
+fn yaw_of([w, x, y, z]: [f32; 4]) -> f32 {
+    libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 }
 
 fn obstacle_shape(b: &ObstacleBox) -> Shape<f32> {
