@@ -11,7 +11,8 @@ fn main() {
     let filter = args.get(3).is_none_or(|a| a != "nofilter");
     let mut c = Controller::from_bytes(&bytes).expect("bundle ok");
     c.set_filter_enabled(filter);
-    let mut env = TaskEnv::shipped(task, Fidelity::Kinematic).expect("env");
+    let fidelity = if args.iter().any(|a| a == "dynamic") { Fidelity::Dynamic } else { Fidelity::Kinematic };
+    let mut env = TaskEnv::shipped(task, fidelity).expect("env");
     env.reset(1_000_003);
     let w = env.world_mut();
     let mut last = [255u8; 2];
