@@ -41,6 +41,8 @@ pub const JOINT_RANGE_SLACK_RAD: f32 = 0.05;
 pub const MAX_FRAME_GAP_PERIODS: u64 = 3;
 /// Longest IK line, control cycles (bounds the line's duration whatever the geometry).
 pub const MAX_LINE_CYCLES: u32 = 100_000;
+/// Cycles an IK line waits at its goal for the fingertips to arrive (1 s at 100 Hz).
+pub const LINE_SETTLE_CYCLES: u32 = 100;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -117,8 +119,12 @@ impl IkLine {
         IkLine { start, goal, cycles, done: 0 }
     }
 
-    fn finished(&self) -> bool {
-        self.done >= self.cycles
+    /// The reference has reached the goal and the fingertips have followed it there (within
+    /// `tolerance`, m), or [`LINE_SETTLE_CYCLES`] more cycles have passed: a filter that slows
+    /// the arm must not end the line (and open the gripper) short of its goal.
+    fn finished(&self, tip: &Vector3<f32>, tolerance: f32) -> bool {
+        let arrived = (tip - self.goal.translation.vector).norm() < tolerance;
+        self.done >= self.cycles && (arrived || self.done >= self.cycles.saturating_add(LINE_SETTLE_CYCLES))
     }
 }
 
@@ -334,7 +340,7 @@ impl<'a> Controller<'a> {
                     p.alignment_tolerance_m,
                 ),
                 near_target: distance(&tip_arr, &target) < p.handover_distance_m,
-                line_done: st.line.is_some_and(|l| l.finished()),
+                line_done: st.line.is_some_and(|l| l.finished(&tip, p.place_tolerance_m)),
                 gripper_done: st.gripper_cycles >= p.grasp_cycles as u32,
                 partner: *side.other().of(&before),
                 fault: false,
@@ -421,10 +427,10 @@ impl<'a> Controller<'a> {
             } else if let Some(line) = st.line.as_mut()
                 && phase.uses_ik()
             {
-                if !line.finished() {
+                if line.done < line.cycles.saturating_add(LINE_SETTLE_CYCLES) {
                     line.done += 1;
                 }
-                let s = line.done as f32 / line.cycles as f32;
+                let s = line.done.min(line.cycles) as f32 / line.cycles as f32;
                 let goal = marc_ik::path::interpolate_pose(&line.start, &line.goal, s);
                 match side.of(self.filter.arms()).solve_nearest(&goal, ToolFrame::Fingertips, q_now) {
                     Ok(sol) if sol.within_limits => {
@@ -440,8 +446,9 @@ impl<'a> Controller<'a> {
             }
         }
         // Grippers.
-        for st in self.state.iter_mut() {
-            let line_done = st.line.is_some_and(|l| l.finished());
+        let tolerance = self.phase_params.place_tolerance_m;
+        for (st, tip) in self.state.iter_mut().zip(tips.iter()) {
+            let line_done = st.line.is_some_and(|l| l.finished(&tip.translation.vector, tolerance));
             let closed =
                 if st.phase == Phase::Hold { st.gripper_closed } else { gripper_closed(st.phase, line_done) };
             if closed != st.gripper_closed {

@@ -13,7 +13,9 @@ fn main() {
     c.set_filter_enabled(filter);
     let fidelity = if args.iter().any(|a| a == "dynamic") { Fidelity::Dynamic } else { Fidelity::Kinematic };
     let mut env = TaskEnv::shipped(task, fidelity).expect("env");
-    env.reset(1_000_003);
+    let seed: u64 =
+        args.iter().find_map(|a| a.strip_prefix("seed=").and_then(|v| v.parse().ok())).unwrap_or(1_000_003);
+    env.reset(seed);
     let w = env.world_mut();
     let mut last = [255u8; 2];
     for k in 0..1000u32 {
