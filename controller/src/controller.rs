@@ -188,7 +188,7 @@ pub struct Controller<'a> {
 /// The held object's capsule in link 7's frame, per task and arm: a bolt (0.10 m long, r 8 mm)
 /// held at the fingertip centre along the gripper axis; the plate is approximated by a
 /// capsule across the gripper; the box (held by both arms) is left to the scene.
-fn held_capsule(task: TaskId, side: Side, tip_in_l7: &Pose<f32>) -> Option<Capsule<f32>> {
+pub fn held_capsule(task: TaskId, side: Side, tip_in_l7: &Pose<f32>) -> Option<Capsule<f32>> {
     let c = tip_in_l7.translation.vector;
     let axis = tip_in_l7.rotation.matrix().column(2).into_owned();
     let across = tip_in_l7.rotation.matrix().column(0).into_owned();
@@ -724,7 +724,8 @@ fn yaw_of([w, x, y, z]: [f32; 4]) -> f32 {
     libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 }
 
-fn obstacle_shape(b: &ObstacleBox) -> Shape<f32> {
+/// The safety filter's shape of a frame's obstacle box (base frame).
+pub fn obstacle_shape(b: &ObstacleBox) -> Shape<f32> {
     let ([cx, cy, cz], [hx, hy, hz]) = (b.center, b.half_extents);
     Shape::Cuboid(Cuboid {
         pose: pose(marc_ik::pose::rot_z(b.yaw), Vector3::new(cx, cy, cz)),

@@ -14,6 +14,7 @@
 //! the joint speed limits), the wheels' steer angles (rad) and wheel speeds (rad/s).
 
 pub mod rewards;
+pub mod safety;
 
 use std::sync::Arc;
 
@@ -85,6 +86,8 @@ pub struct TaskEnv {
     last: LastActions,
     agent_done: [bool; MAX_AGENTS],
     max_steps: u32,
+    /// The controller's safety filter between the actions and the world, if switched on.
+    safety: Option<safety::TrainingFilter>,
 }
 
 /// The object (index into the scene's objects) in observation slot `slot`.
@@ -120,6 +123,7 @@ impl TaskEnv {
             last: LastActions::default(),
             agent_done: [false; MAX_AGENTS],
             max_steps: task.episode_steps(),
+            safety: None,
         })
     }
 
@@ -129,6 +133,13 @@ impl TaskEnv {
         let geometry = Arc::new(RobotGeometry::from_description(&robot)?);
         let scene = Arc::new(crate::scene::load_shipped(task)?);
         TaskEnv::new(World::new(scene, geometry, fidelity))
+    }
+
+    /// Puts the controller's safety filter between the actions and the world (every 10 ms
+    /// control period, as deployed), or takes it out. Returns whether it is on.
+    pub fn set_safety_filter(&mut self, on: bool) -> bool {
+        self.safety = if on { safety::TrainingFilter::new(self.world.scene()) } else { None };
+        self.safety.is_some()
     }
 
     /// The task.
@@ -155,6 +166,9 @@ impl TaskEnv {
     /// Starts an episode with the objects randomised from `seed`.
     pub fn reset(&mut self, seed: u64) -> Observations {
         self.world.reset(seed);
+        if let Some(f) = self.safety.as_mut() {
+            f.reset();
+        }
         self.info = StepInfo::default();
         self.last = LastActions::default();
         self.agent_done = [false; MAX_AGENTS];
@@ -271,8 +285,37 @@ impl TaskEnv {
         }
         self.last = last;
         let box_before = self.own_object(0).map(|i| self.world.objects()[i].pose.translation.vector);
-        self.world.set_command(command);
-        self.world.advance(DECISION_DT_S);
+        match self.safety.as_mut() {
+            None => {
+                self.world.set_command(command);
+                self.world.advance(DECISION_DT_S);
+            }
+            Some(filter) => {
+                // The decision step's increment as a constant velocity proposal, filtered
+                // every control period.
+                let periods = (DECISION_DT_S / crate::world::CONTROL_DT_S).round() as u32;
+                let q0 = self.world.robot().arm_q;
+                let mut qdot_ref = [[0.0f32; ARM_DOF]; 2];
+                for arm in 0..2 {
+                    for j in 0..ARM_DOF {
+                        qdot_ref[arm][j] = ((command.arm_q_target[arm][j] - q0[arm][j]) / DECISION_DT_S) as f32;
+                    }
+                }
+                let holding = [0, 1].map(|a| self.world.held_by(a).is_some());
+                for _ in 0..periods {
+                    let q = self.world.robot().arm_q;
+                    let qdot = filter.filter(&q, &qdot_ref, holding);
+                    let mut c = command;
+                    for arm in 0..2 {
+                        for j in 0..ARM_DOF {
+                            c.arm_q_target[arm][j] = q[arm][j] + f64::from(qdot[arm][j]) * crate::world::CONTROL_DT_S;
+                        }
+                    }
+                    self.world.set_command(c);
+                    self.world.advance(crate::world::CONTROL_DT_S);
+                }
+            }
+        }
         self.info.steps += 1;
 
         let contacts = self.world.contacts();

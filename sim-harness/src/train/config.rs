@@ -45,6 +45,10 @@ pub struct TrainConfig {
     pub init_log_std: f32,
     /// Save a checkpoint every this many updates (0: only at the end).
     pub checkpoint_every: u64,
+    /// Train with the controller's safety filter between the actions and the world (as
+    /// deployed), so the policy learns to live with it.
+    #[serde(default)]
+    pub safety_filter: bool,
 }
 
 impl TrainConfig {

@@ -171,7 +171,10 @@ impl Trainer {
         config.check()?;
         let task =
             TaskId::from_name(&config.task).ok_or_else(|| format!("unknown task {:?}", config.task))?;
-        let env = TaskEnv::shipped(task, Fidelity::Kinematic).map_err(|e| e.to_string())?;
+        let mut env = TaskEnv::shipped(task, Fidelity::Kinematic).map_err(|e| e.to_string())?;
+        if config.safety_filter && !env.set_safety_filter(true) {
+            return Err("the safety filter could not be built for this scene".into());
+        }
         let mut rng = Rng::new(config.seed);
         let learners = task
             .agents()

@@ -1,0 +1,86 @@
+//! The controller's safety filter in the training loop: a policy trained without it pushes
+//! into obstacles the filter then refuses to approach, and the two deadlock (measured: the
+//! shipped task-1 policy trained without it placed 43 / 43 % with the controller in the loop,
+//! against 64 / 79 % with the filter off). With it, the policy learns to live with the filter.
+//!
+//! The same filter code, configuration and held-object capsules as the controller
+//! (`marc_controller::controller::{held_capsule, obstacle_shape}`), run every control period
+//! (10 ms) on the policy's constant joint-velocity proposal of the decision step, with the
+//! scene's fixed bodies (except the floor) as obstacles. As in the controller, a gripper that
+//! holds an object may touch obstacles (its object's capsule keeps the margin).
+
+use marc_controller::controller::{held_capsule, obstacle_shape};
+use marc_controller::frames::ObstacleBox;
+use marc_controller::phase::Side;
+use marc_controller::safety::geometry::Capsule;
+use marc_controller::safety::{FilterConfig, FilterInput, Obstacle, SHIPPED_COLLISION_MODEL, SafetyFilter};
+use marc_controller::task::TaskId;
+use marc_ik::{ARM_DOF, ArmModel, Link, ToolFrame};
+
+use crate::scene::{FixedRole, SceneSpec};
+
+/// The filter and what it needs from the scene.
+#[derive(Clone, Debug)]
+pub struct TrainingFilter {
+    filter: SafetyFilter<f32>,
+    obstacles: Vec<Obstacle<f32>>,
+    held: [Option<Capsule<f32>>; 2],
+    last_qdot: [[f32; ARM_DOF]; 2],
+    /// Control periods the filter changed the proposal (for statistics).
+    pub interventions: u64,
+}
+
+impl TrainingFilter {
+    /// The controller's default 100 Hz filter for `scene` (fixed obstacles in the base frame at
+    /// the start; the tasks with obstacles keep the base still).
+    pub fn new(scene: &SceneSpec) -> Option<Self> {
+        let left = ArmModel::new(&marc_ik::LEFT_ARM).ok()?;
+        let right = ArmModel::new(&marc_ik::RIGHT_ARM).ok()?;
+        let held = [(Side::Left, &left), (Side::Right, &right)].map(|(side, arm)| {
+            let f = arm.frames(&[0.0; ARM_DOF]);
+            held_capsule(scene.task, side, &(f.link(Link::L7).inverse() * f.tool(ToolFrame::Fingertips)))
+        });
+        let filter = SafetyFilter::new(left, right, &SHIPPED_COLLISION_MODEL, FilterConfig::default_100hz()).ok()?;
+        let obstacles = scene
+            .fixed
+            .iter()
+            .filter(|f| f.role != FixedRole::Floor && scene.task != TaskId::BoxTransport)
+            .take(marc_controller::frames::FRAME_OBSTACLES)
+            .map(|f| {
+                let t = f.pose.translation.vector;
+                let m = f.pose.rotation.matrix();
+                let b = ObstacleBox {
+                    center: [t.x as f32, t.y as f32, t.z as f32],
+                    half_extents: f.size.map(|s| (0.5 * s) as f32),
+                    yaw: m[(1, 0)].atan2(m[(0, 0)]) as f32,
+                };
+                Obstacle { shape: obstacle_shape(&b), collides_with_held: true }
+            })
+            .collect();
+        Some(TrainingFilter { filter, obstacles, held, last_qdot: [[0.0; ARM_DOF]; 2], interventions: 0 })
+    }
+
+    /// Starts an episode.
+    pub fn reset(&mut self) {
+        self.last_qdot = [[0.0; ARM_DOF]; 2];
+    }
+
+    /// The safe joint velocities (rad/s) for one control period at `q`, for the proposal
+    /// `qdot_ref`, with `holding` telling which grippers hold their object.
+    pub fn filter(&mut self, q: &[[f64; ARM_DOF]; 2], qdot_ref: &[[f32; ARM_DOF]; 2], holding: [bool; 2]) -> [[f32; ARM_DOF]; 2] {
+        let input = FilterInput {
+            q: q.map(|a| a.map(|v| v as f32)),
+            qdot_ref: *qdot_ref,
+            qdot_prev: self.last_qdot,
+            base_ref: None,
+            base_prev: [0.0; 3],
+            obstacles: &self.obstacles,
+            held: [0, 1].map(|a| if holding[a] { self.held[a] } else { None }),
+            gripper_touches_obstacles: holding,
+        };
+        let out = self.filter.filter(&input);
+        self.interventions += u64::from(out.report.intervened);
+        self.last_qdot = out.qdot;
+        out.qdot
+    }
+}
