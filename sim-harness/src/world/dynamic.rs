@@ -23,8 +23,10 @@ use crate::physics::{BodyId, PhysicsConfig, PhysicsWorld};
 
 /// Servo natural frequency, rad/s.
 pub const SERVO_OMEGA_RAD_S: f64 = 40.0;
-/// Servo acceleration limit, rad/s².
-pub const SERVO_MAX_ACCEL_RAD_S2: f64 = 20.0;
+/// Servo acceleration limit, rad/s²: the fastest joint (2.36 rad/s) reaches its speed limit in
+/// 40 ms, under half a decision step (at 20 rad/s² the learned policies, trained on the
+/// kinematic model's instant speed changes, lagged their own commands by half a step).
+pub const SERVO_MAX_ACCEL_RAD_S2: f64 = 60.0;
 /// Physics substeps per control period (10 ms): 1/200 s each.
 pub const SUBSTEPS_PER_PERIOD: u32 = 2;
 /// Friction of the fixed bodies and objects.
