@@ -298,7 +298,8 @@ impl TaskEnv {
                 let mut qdot_ref = [[0.0f32; ARM_DOF]; 2];
                 for arm in 0..2 {
                     for j in 0..ARM_DOF {
-                        qdot_ref[arm][j] = ((command.arm_q_target[arm][j] - q0[arm][j]) / DECISION_DT_S) as f32;
+                        qdot_ref[arm][j] =
+                            ((command.arm_q_target[arm][j] - q0[arm][j]) / DECISION_DT_S) as f32;
                     }
                 }
                 let holding = [0, 1].map(|a| self.world.held_by(a).is_some());
@@ -308,7 +309,8 @@ impl TaskEnv {
                     let mut c = command;
                     for arm in 0..2 {
                         for j in 0..ARM_DOF {
-                            c.arm_q_target[arm][j] = q[arm][j] + f64::from(qdot[arm][j]) * crate::world::CONTROL_DT_S;
+                            c.arm_q_target[arm][j] =
+                                q[arm][j] + f64::from(qdot[arm][j]) * crate::world::CONTROL_DT_S;
                         }
                     }
                     self.world.set_command(c);

@@ -40,7 +40,8 @@ impl TrainingFilter {
             let f = arm.frames(&[0.0; ARM_DOF]);
             held_capsule(scene.task, side, &(f.link(Link::L7).inverse() * f.tool(ToolFrame::Fingertips)))
         });
-        let filter = SafetyFilter::new(left, right, &SHIPPED_COLLISION_MODEL, FilterConfig::default_100hz()).ok()?;
+        let filter =
+            SafetyFilter::new(left, right, &SHIPPED_COLLISION_MODEL, FilterConfig::default_100hz()).ok()?;
         let obstacles = scene
             .fixed
             .iter()
@@ -67,7 +68,12 @@ impl TrainingFilter {
 
     /// The safe joint velocities (rad/s) for one control period at `q`, for the proposal
     /// `qdot_ref`, with `holding` telling which grippers hold their object.
-    pub fn filter(&mut self, q: &[[f64; ARM_DOF]; 2], qdot_ref: &[[f32; ARM_DOF]; 2], holding: [bool; 2]) -> [[f32; ARM_DOF]; 2] {
+    pub fn filter(
+        &mut self,
+        q: &[[f64; ARM_DOF]; 2],
+        qdot_ref: &[[f32; ARM_DOF]; 2],
+        holding: [bool; 2],
+    ) -> [[f32; ARM_DOF]; 2] {
         let input = FilterInput {
             q: q.map(|a| a.map(|v| v as f32)),
             qdot_ref: *qdot_ref,
