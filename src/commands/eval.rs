@@ -25,7 +25,7 @@ pub struct EvalArgs {
     /// kinematic or dynamic.
     #[arg(long, default_value = "dynamic")]
     mode: String,
-    /// Bundle file (default: policy-export/bundles/<task>.bundle).
+    /// Bundle file (default: policy-export/bundles/TASK.bundle).
     #[arg(long)]
     bundle: Option<PathBuf>,
     /// Turn the safety filter off (the ablation).

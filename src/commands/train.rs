@@ -20,13 +20,13 @@ pub struct TrainArgs {
     /// Seed (default: the config's).
     #[arg(long)]
     seed: Option<u64>,
-    /// Config file (default: sim-harness/assets/train/<task>.toml).
+    /// Config file (default: sim-harness/assets/train/TASK.toml).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Total environment steps (default: the config's).
     #[arg(long)]
     steps: Option<u64>,
-    /// Output folder for checkpoint.json and log.csv (default: runs/<task>-seed<S>).
+    /// Output folder for checkpoint.json and log.csv (default: runs/TASK-seedSEED).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Continue from this checkpoint.

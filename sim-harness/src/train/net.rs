@@ -2,8 +2,8 @@
 //! controller's parameter layout (`marc_controller::policy::mlp`), forward and backward over a
 //! batch with a fixed loop order.
 //!
-//! The forward pass uses the controller's own [`dot`] (eight partial sums in a fixed order) and
-//! [`tanh`], so the mean action the trainer computes for an observation is the one the firmware
+//! The forward pass uses the controller's own [`dot()`] (eight partial sums in a fixed order) and
+//! [`tanh()`], so the mean action the trainer computes for an observation is the one the firmware
 //! computes from the exported bundle, bit for bit. The backward pass uses `1 − tanh²` of those
 //! activations.
 
