@@ -663,10 +663,10 @@ impl<'a> Controller<'a> {
         }
     }
 
-    /// The IK line that takes the fingertips to `point` and turns the gripper to point straight
-    /// down onto the object: along an upright bolt's axis (keeping the gripper's yaw), across
-    /// the plate's handle or the box's handle bar (the fingers straddle the bar, which runs
-    /// along the object's x axis; of the two such yaws the one nearer the current is taken).
+    /// The IK line that takes the fingertips to `point`: for a bolt straight along the gripper
+    /// axis; for the plate's handle and the box's handle bars turning the gripper to point
+    /// straight down with the fingers across the bar (which runs along the object's x axis; of
+    /// the two such yaws the one nearer the current is taken).
     fn grasp_line(&self, tip: &Pose<f32>, side: Side, frame: &SensorFrame, point: [f32; 3]) -> IkLine {
         let x_axis = tip.rotation.matrix().column(0).into_owned();
         let current_yaw = libm::atan2f(x_axis.y, x_axis.x);
@@ -681,7 +681,10 @@ impl<'a> Controller<'a> {
                 let off = |a: f32| libm::fabsf(libm::remainderf(a - current_yaw, core::f32::consts::TAU));
                 if off(bar) <= off(flipped) { bar } else { flipped }
             }
-            None => current_yaw,
+            // A bolt: straight along the gripper axis, which the hand-over condition has
+            // aligned with it. Turning the gripper on the way would sweep the fingers through
+            // the bolt (measured: bolts knocked over in the dynamic mode).
+            None => return self.line_to(tip, point),
         };
         let down = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
             * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI);

@@ -23,15 +23,16 @@ fn main() {
         let cmd = c.step(&f);
         if cmd.status.phases != last {
             last = cmd.status.phases;
-            let o = w.objects()[0].pose;
-            let t = w.target_position(0).unwrap();
+            let arm: usize = if args.iter().any(|a| a == "right") { 1 } else { 0 };
+            let o = w.objects()[arm.min(w.objects().len() - 1)].pose;
+            let t = w.target_position(arm).unwrap();
             println!(
                 "t {:.2} phases {:?} faults {:#x} intervened {} tip0 {:?} obj0 {:?} tgt0 {:?} tilt0 {:.3} held {:?}",
                 w.time_s(),
                 cmd.status.phases,
                 cmd.status.faults.0,
                 cmd.status.intervened,
-                w.tools().fingertips[0].translation.vector.as_slice(),
+                w.tools().fingertips[arm].translation.vector.as_slice(),
                 o.translation.vector.as_slice(),
                 t.coords.as_slice(),
                 o.rotation.matrix()[(2, 2)].acos(),
