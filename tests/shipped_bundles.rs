@@ -30,9 +30,9 @@ fn bolt_pick_place_bundle_kinematic_with_the_filter() {
         self_collisions += o.self_collisions;
         fallbacks += s.filter_fallbacks;
     }
-    // Measured on these 20 seeds: pick-up 100 / 100 %, placement 70 / 65 %, no self-collision.
+    // Measured on these 20 seeds: pick-up 100 / 100 %, placement 100 / 90 %, no self-collision.
     assert!(picked[0] >= 19 && picked[1] >= 19, "pick-ups {picked:?} of 20");
-    assert!(placed[0] >= 13 && placed[1] >= 12, "placements {placed:?} of 20");
+    assert!(placed[0] >= 19 && placed[1] >= 17, "placements {placed:?} of 20");
     assert_eq!(self_collisions, 0);
     assert_eq!(fallbacks, 0);
 }
