@@ -497,16 +497,7 @@ impl<'a> Controller<'a> {
             FilterOutput {
                 qdot: input.qdot_ref,
                 base: input.base_ref.unwrap_or([0.0; 3]),
-                report: FilterReport {
-                    outcome: FilterOutcome::Solved,
-                    iterations: 0,
-                    active_constraints: 0,
-                    active_pairs: 0,
-                    pairs_in_qp: 0,
-                    pairs_truncated: false,
-                    smallest_distance: f32::INFINITY,
-                    intervened: false,
-                },
+                report: FilterReport::untouched(),
             }
         };
         let wheels = match input.base_ref {

@@ -253,6 +253,23 @@ pub struct FilterReport<T> {
     pub intervened: bool,
 }
 
+impl<T: Real> FilterReport<T> {
+    /// The report of a proposal that went out unchanged with nothing checked: solved, no
+    /// iterations, no pairs, the smallest distance +∞.
+    pub fn untouched() -> Self {
+        FilterReport {
+            outcome: FilterOutcome::Solved,
+            iterations: 0,
+            active_constraints: 0,
+            active_pairs: 0,
+            pairs_in_qp: 0,
+            pairs_truncated: false,
+            smallest_distance: T::of(f64::INFINITY),
+            intervened: false,
+        }
+    }
+}
+
 /// One of the bodies the filter knows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Body {
@@ -395,16 +412,7 @@ impl<T: Real> SafetyFilter<T> {
 
     /// One cycle: the safe motion nearest to the proposal, or the fallback.
     pub fn filter(&mut self, input: &FilterInput<'_, T>) -> FilterOutput<T> {
-        let mut report = FilterReport {
-            outcome: FilterOutcome::Solved,
-            iterations: 0,
-            active_constraints: 0,
-            active_pairs: 0,
-            pairs_in_qp: 0,
-            pairs_truncated: false,
-            smallest_distance: T::of(f64::INFINITY),
-            intervened: false,
-        };
+        let mut report = FilterReport::untouched();
         let assembled = match self.build_problem(input) {
             Ok(a) => a,
             Err(outcome) => {
