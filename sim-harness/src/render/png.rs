@@ -10,6 +10,8 @@
 
 use std::path::Path;
 
+use marc_controller::bundle::crc32::crc32;
+
 use super::{Image, MAX_SIDE_PX};
 
 /// The eight bytes every PNG file starts with.
@@ -72,42 +74,12 @@ fn write_chunk(out: &mut Vec<u8>, kind: [u8; 4], data: &[u8]) {
     // IDAT is at most 3 × 4096 × 4096 + a little < 2^31, the PNG chunk length limit.
     let len = u32::try_from(data.len()).unwrap_or(u32::MAX);
     out.extend_from_slice(&len.to_be_bytes());
+    let start = out.len();
     out.extend_from_slice(&kind);
     out.extend_from_slice(data);
-    let crc = crc32_update(crc32_update(!0, &kind), data);
-    out.extend_from_slice(&(!crc).to_be_bytes());
-}
-
-/// CRC-32 (ISO-HDLC, polynomial 0xEDB88320 reflected) lookup table, built at compile time.
-const CRC_TABLE: [u32; 256] = {
-    let mut table = [0u32; 256];
-    let mut n = 0;
-    while n < 256 {
-        let mut c = n as u32;
-        let mut k = 0;
-        while k < 8 {
-            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
-            k += 1;
-        }
-        table[n] = c;
-        n += 1;
-    }
-    table
-};
-
-/// Runs the CRC-32 register over `data`, without the pre- and post-inversion a whole CRC adds.
-fn crc32_update(mut crc: u32, data: &[u8]) -> u32 {
-    for &byte in data {
-        crc = CRC_TABLE[((crc ^ u32::from(byte)) & 0xff) as usize] ^ (crc >> 8);
-    }
-    crc
-}
-
-/// The CRC-32 PNG chunks carry (the one zip and Ethernet use); [`write_chunk`] runs the same
-/// register over type and data without joining them.
-#[cfg(test)]
-fn crc32(data: &[u8]) -> u32 {
-    !crc32_update(!0, data)
+    // The project's one CRC-32 (the bundle's; it is the zlib / PNG polynomial too).
+    let crc = crc32(out.get(start..).unwrap_or(&[]));
+    out.extend_from_slice(&crc.to_be_bytes());
 }
 
 /// Adler-32, the checksum that ends a zlib stream.
