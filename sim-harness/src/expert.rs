@@ -73,6 +73,20 @@ struct ArmRun {
     home: Pose<f64>,
 }
 
+/// Step `step` (0-3) of setting a held object down at the fingertip pose `place`: over it at the
+/// clearance height, down to 3 mm above it (where the gripper lets go), open, up 10 cm.
+fn set_down(world: &World, arm: usize, step: usize, place: Option<Pose<f64>>) -> Action {
+    match (step, place) {
+        (0, Some(p)) => Action::Move { goal: raised(&p, CLEARANCE_M), speed: TRAVEL_SPEED_M_S },
+        (1, Some(p)) => Action::Move { goal: raised(&p, 0.003), speed: APPROACH_SPEED_M_S },
+        (2, _) => Action::Grip { closed: false, time_s: GRIP_TIME_S },
+        (3, _) => {
+            Action::Move { goal: raised(&world.tools().fingertips[arm], 0.10), speed: APPROACH_SPEED_M_S }
+        }
+        _ => Action::Idle,
+    }
+}
+
 /// A gripper pointing straight down, its x axis at `yaw` (rad) about world z.
 pub fn down(yaw: f64) -> Rotation3<f64> {
     Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
@@ -195,19 +209,7 @@ impl Expert {
             // beam and the left arm has parked, since both targets are close together.
             4 => Action::Wait(Condition::PlatePlaced),
             5 => Action::Wait(Condition::LeftParked),
-            6 => match place {
-                Some(p) => Action::Move { goal: raised(&p, CLEARANCE_M), speed: TRAVEL_SPEED_M_S },
-                None => Action::Idle,
-            },
-            7 => match place {
-                // Let go 3 mm above the surface.
-                Some(p) => Action::Move { goal: raised(&p, 0.003), speed: APPROACH_SPEED_M_S },
-                None => Action::Idle,
-            },
-            8 => Action::Grip { closed: false, time_s: GRIP_TIME_S },
-            9 => {
-                Action::Move { goal: raised(&world.tools().fingertips[arm], 0.10), speed: APPROACH_SPEED_M_S }
-            }
+            6..=9 => set_down(world, arm, s - 6, place),
             10 => Action::Move { goal: self.arms[arm].home, speed: TRAVEL_SPEED_M_S },
             _ => Action::Idle,
         }
@@ -284,19 +286,7 @@ impl Expert {
                         speed: APPROACH_SPEED_M_S,
                     }
                 }
-                6 => match place {
-                    Some(p) => Action::Move { goal: raised(&p, CLEARANCE_M), speed: TRAVEL_SPEED_M_S },
-                    None => Action::Idle,
-                },
-                7 => match place {
-                    Some(p) => Action::Move { goal: raised(&p, 0.003), speed: APPROACH_SPEED_M_S },
-                    None => Action::Idle,
-                },
-                8 => Action::Grip { closed: false, time_s: GRIP_TIME_S },
-                9 => Action::Move {
-                    goal: raised(&world.tools().fingertips[1], 0.10),
-                    speed: APPROACH_SPEED_M_S,
-                },
+                6..=9 => set_down(world, 1, stage - 6, place),
                 _ => Action::Idle,
             }
         }
