@@ -196,6 +196,7 @@ fn main() {
                 obstacles: &obstacles,
                 held: [None, None],
                 gripper_touches_obstacles: [false; 2],
+                hand_over: false,
             };
             black_box(filter.filter(black_box(&input)))
         })

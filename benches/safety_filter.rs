@@ -101,6 +101,7 @@ fn arm_input<'a>(
         obstacles,
         held,
         gripper_touches_obstacles: [false; 2],
+        hand_over: false,
     }
 }
 
@@ -178,6 +179,7 @@ fn pressing_sequence() -> Vec<CycleInput> {
             obstacles: &obs,
             held: [Some(bolt), Some(bolt)],
             gripper_touches_obstacles: [false; 2],
+            hand_over: false,
         });
         for (qa, va) in q.iter_mut().zip(r.qdot.iter()) {
             for (x, v) in qa.iter_mut().zip(va.iter()) {

@@ -25,7 +25,9 @@ use crate::safety::{
     FilterConfig, FilterInput, FilterOutcome, Obstacle, SHIPPED_COLLISION_MODEL, SafetyFilter,
 };
 use crate::task::observation::{LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of};
-use crate::task::predicates::{distance, ready_for_ik};
+use crate::task::predicates::{
+    HANDOVER_GRASP_OFFSET_M, bar_grasp_rotation, bolt_half_point, distance, ready_for_ik, yaw_of,
+};
 use crate::task::{ARM_ACTION_DIM, AgentRole, OBS_DIM, POLICY_WIDTH, TaskId, WHEEL_ACTION_DIM};
 use marc_ik::pose::{Pose, pose};
 use marc_ik::{ARM_DOF, ArmModel, Link, ModelError, ToolFrame};
@@ -43,6 +45,9 @@ pub const MAX_FRAME_GAP_PERIODS: u64 = 3;
 pub const MAX_LINE_CYCLES: u32 = 100_000;
 /// Cycles an IK line waits at its goal for the fingertips to arrive (1 s at 100 Hz).
 pub const LINE_SETTLE_CYCLES: u32 = 100;
+/// Fastest measured joint speed at which an arm at the end of an IK line counts as at rest,
+/// rad/s (a 1 m lever then moves its fingertips under 3 cm/s).
+pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -120,11 +125,15 @@ impl IkLine {
     }
 
     /// The reference has reached the goal and the fingertips have followed it there (within
-    /// `tolerance`, m), or [`LINE_SETTLE_CYCLES`] more cycles have passed: a filter that slows
-    /// the arm must not end the line (and open the gripper) short of its goal.
-    fn finished(&self, tip: &Vector3<f32>, tolerance: f32) -> bool {
-        let arrived = (tip - self.goal.translation.vector).norm() < tolerance;
-        self.done >= self.cycles && (arrived || self.done >= self.cycles.saturating_add(LINE_SETTLE_CYCLES))
+    /// half of `tolerance`, m) and come to rest (every measured joint speed in `arm_qdot` under
+    /// [`SETTLED_JOINT_SPEED_RAD_S`]), or [`LINE_SETTLE_CYCLES`] more cycles have passed. A
+    /// filter that slows the arm must not end the line (and open the gripper) short of its
+    /// goal, and a gripper that opens on the move throws what it held.
+    fn finished(&self, tip: &Vector3<f32>, arm_qdot: &[f32; ARM_DOF], tolerance: f32) -> bool {
+        let arrived = (tip - self.goal.translation.vector).norm() < 0.5 * tolerance;
+        let settled = arm_qdot.iter().all(|v| v.abs() < SETTLED_JOINT_SPEED_RAD_S);
+        self.done >= self.cycles
+            && ((arrived && settled) || self.done >= self.cycles.saturating_add(LINE_SETTLE_CYCLES))
     }
 }
 
@@ -186,7 +195,8 @@ pub struct Controller<'a> {
 }
 
 /// The held object's capsule in link 7's frame, per task and arm: a bolt (0.10 m long, r 8 mm)
-/// held at the fingertip centre along the gripper axis; the plate is approximated by a
+/// along the gripper axis, centred on the fingertip centre (task 3: [`HANDOVER_GRASP_OFFSET_M`]
+/// ahead of it); the plate is approximated by a
 /// capsule across the gripper; the box (held by both arms) is left to the scene.
 pub fn held_capsule(task: TaskId, side: Side, tip_in_l7: &Pose<f32>) -> Option<Capsule<f32>> {
     let c = tip_in_l7.translation.vector;
@@ -196,6 +206,11 @@ pub fn held_capsule(task: TaskId, side: Side, tip_in_l7: &Pose<f32>) -> Option<C
         (TaskId::BoxTransport, _) => None,
         (TaskId::BeamPlate, Side::Left) => {
             Some(Capsule { a: c - across * 0.10, b: c + across * 0.10, radius: 0.02 })
+        }
+        // Task 3's grippers hold the bolt by one half: its centre is ahead of the fingertips.
+        (TaskId::BoltHandover, _) => {
+            let centre = c + axis * HANDOVER_GRASP_OFFSET_M;
+            Some(Capsule { a: centre - axis * 0.05, b: centre + axis * 0.05, radius: 0.008 })
         }
         _ => Some(Capsule { a: c - axis * 0.05, b: c + axis * 0.05, radius: 0.008 }),
     }
@@ -320,28 +335,59 @@ impl<'a> Controller<'a> {
         let frames = Side::ALL.map(|s| s.of(self.filter.arms()).frames(s.of(&frame.arm_q)));
         let tips = frames.each_ref().map(|f| f.tool(ToolFrame::Fingertips));
         let palms = frames.each_ref().map(|f| f.tool(ToolFrame::Palm));
+        // Which approaching arms may start their IK line now: ready for IK (the paper's
+        // condition) and the line's goal within the joint limits, as training grants a grasp
+        // (measured: box-transport arms ready 10 cm short of handles out of their reach, every
+        // grasp line failing its IK at once).
+        let mut may_start = [false; 2];
+        for side in Side::ALL {
+            if side.of(&self.state).phase != Phase::Approach {
+                continue;
+            }
+            let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
+            let tip_pose = side.of(&tips);
+            let (tip, palm) = (tip_pose.translation.vector, side.of(&palms).translation.vector);
+            let p = &self.phase_params;
+            let ready = ready_for_ik(
+                &[palm.x, palm.y, palm.z],
+                &[tip.x, tip.y, tip.z],
+                &object,
+                p.handover_distance_m,
+                p.alignment_tolerance_m,
+            );
+            if ready {
+                let line = if self.task == TaskId::BoltHandover && side == Side::Right {
+                    self.receive_line(tip_pose, frame, object)
+                } else {
+                    self.grasp_line(tip_pose, side, frame, object)
+                };
+                let reachable = side
+                    .of(self.filter.arms())
+                    .solve_nearest(&line.goal, ToolFrame::Fingertips, side.of(&frame.arm_q))
+                    .is_ok_and(|sol| sol.within_limits);
+                *side.of_mut(&mut may_start) = reachable;
+            }
+        }
         // Phase machine: events from this frame, transitions from the phases as they were.
         let before = self.state.map(|s| s.phase);
         for side in Side::ALL {
-            let (object, target) = self.object_and_target(side, frame);
+            let (object, target) = self.object_and_target(side, frame, &tips[0].translation.vector);
             let tip_pose = side.of(&tips);
             let tip = tip_pose.translation.vector;
             let tip_arr = [tip.x, tip.y, tip.z];
-            let palm = side.of(&palms).translation.vector;
-            let palm_arr = [palm.x, palm.y, palm.z];
             let p = &self.phase_params;
             let st = side.of(&self.state);
             let events = PhaseEvents {
-                ready_for_ik: ready_for_ik(
-                    &palm_arr,
-                    &tip_arr,
-                    &object,
-                    p.handover_distance_m,
-                    p.alignment_tolerance_m,
-                ),
+                ready_for_ik: *side.of(&may_start),
                 near_target: distance(&tip_arr, &target) < p.handover_distance_m,
-                line_done: st.line.is_some_and(|l| l.finished(&tip, p.place_tolerance_m)),
-                gripper_done: st.gripper_cycles >= p.grasp_cycles as u32,
+                line_done: st
+                    .line
+                    .is_some_and(|l| l.finished(&tip, side.of(&frame.arm_qdot), p.place_tolerance_m)),
+                // The gripper has been where the phase wants it (closed on the object in Grasp
+                // and Receive, open in Release) for the grasp time: an open gripper that the
+                // phase has not closed yet is not done, however long it has been open.
+                gripper_done: st.gripper_cycles >= p.grasp_cycles as u32
+                    && st.gripper_closed == gripper_closed(st.phase, true),
                 partner: *side.other().of(&before),
                 fault: false,
             };
@@ -349,7 +395,7 @@ impl<'a> Controller<'a> {
             if next != st.phase {
                 let line = match next {
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
-                    Phase::Receive => Some(self.line_to(tip_pose, object)),
+                    Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
                     Phase::Place => Some(self.place_line(tip_pose, side, frame, target)),
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
@@ -398,9 +444,9 @@ impl<'a> Controller<'a> {
             self.actions.right = right.increment;
             if let Some(wheels) = &self.wheel_policy {
                 let obs = build_observation(AgentRole::Wheels, &inputs);
-                // The base drives until both arms hold their handles.
-                let driving =
-                    self.state.iter().all(|s| s.phase == Phase::Approach || s.phase == Phase::Grasp);
+                // The base drives while both arms approach: a grasp line is straight in the
+                // base frame, and a base still moving would carry its goal off the handle.
+                let driving = self.state.iter().all(|s| s.phase == Phase::Approach);
                 match wheels.act(&obs, &mut self.scratch) {
                     Some(w) if driving => self.wheels = w,
                     Some(_) => self.wheels = [0.0; WHEEL_ACTION_DIM],
@@ -447,8 +493,8 @@ impl<'a> Controller<'a> {
         }
         // Grippers.
         let tolerance = self.phase_params.place_tolerance_m;
-        for (st, tip) in self.state.iter_mut().zip(tips.iter()) {
-            let line_done = st.line.is_some_and(|l| l.finished(&tip.translation.vector, tolerance));
+        for ((st, tip), qdot) in self.state.iter_mut().zip(tips.iter()).zip(frame.arm_qdot.iter()) {
+            let line_done = st.line.is_some_and(|l| l.finished(&tip.translation.vector, qdot, tolerance));
             let closed =
                 if st.phase == Phase::Hold { st.gripper_closed } else { gripper_closed(st.phase, line_done) };
             if closed != st.gripper_closed {
@@ -490,6 +536,11 @@ impl<'a> Controller<'a> {
                 matches!(s.phase, Phase::Grasp | Phase::Place | Phase::Release | Phase::Receive)
                     || s.phase.holds()
             }),
+            // Task 3 from the left arm's pick to its letting go: the right gripper comes for
+            // the bolt in the left one.
+            hand_over: self.task == TaskId::BoltHandover
+                && matches!(self.state[0].phase, Phase::Transport | Phase::HandOver | Phase::Release)
+                && matches!(self.state[1].phase, Phase::Approach | Phase::Receive | Phase::Transport),
         };
         let out = if self.filter_enabled {
             self.filter.filter(&input)
@@ -640,14 +691,29 @@ impl<'a> Controller<'a> {
 
     /// The object this arm grasps and the target it takes it to (see the table in
     /// [`crate::task::observation`]).
-    fn object_and_target(&self, side: Side, frame: &SensorFrame) -> ([f32; 3], [f32; 3]) {
+    fn object_and_target(
+        &self,
+        side: Side,
+        frame: &SensorFrame,
+        left_tip: &Vector3<f32>,
+    ) -> ([f32; 3], [f32; 3]) {
         let o = |k: usize| frame.objects.get(k).map_or([0.0; 3], |p| p.position);
         let t = |k: usize| frame.targets.get(k).copied().unwrap_or([0.0; 3]);
+        let bolt = frame.objects.first().map_or((o(0), [1.0, 0.0, 0.0, 0.0]), |p| (p.position, p.rotation));
         match (self.task, side) {
             (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Left) => (o(0), t(0)),
             (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Right) => (o(1), t(1)),
-            (TaskId::BoltHandover, Side::Left) => (o(0), t(0)),
-            (TaskId::BoltHandover, Side::Right) => (o(0), t(1)),
+            // Task 3: the left gripper takes the standing bolt by its upper half, the right
+            // takes the half away from the left fingertips.
+            (TaskId::BoltHandover, Side::Left) => {
+                let [x, y, z] = bolt.0;
+                (bolt_half_point(bolt.0, bolt.1, [x, y, z + 1.0]), t(0))
+            }
+            (TaskId::BoltHandover, Side::Right) => {
+                let [cx, cy, cz] = bolt.0;
+                let away = [2.0 * cx - left_tip.x, 2.0 * cy - left_tip.y, 2.0 * cz - left_tip.z];
+                (bolt_half_point(bolt.0, bolt.1, away), t(1))
+            }
             // The handles are the grasp points; the lift goes straight up.
             (TaskId::BoxTransport, Side::Left) => (t(0), t(0)),
             (TaskId::BoxTransport, Side::Right) => (t(1), t(1)),
@@ -665,20 +731,13 @@ impl<'a> Controller<'a> {
             (TaskId::BeamPlate, Side::Left) | (TaskId::BoxTransport, _) => frame.objects.first(),
             _ => None,
         };
-        let yaw = match across_bar {
-            Some(object) => {
-                let bar = yaw_of(object.rotation);
-                let flipped = bar + core::f32::consts::PI;
-                let off = |a: f32| libm::fabsf(libm::remainderf(a - current_yaw, core::f32::consts::TAU));
-                if off(bar) <= off(flipped) { bar } else { flipped }
-            }
+        let down = match across_bar {
+            Some(object) => bar_grasp_rotation(yaw_of(object.rotation), current_yaw),
             // A bolt: straight along the gripper axis, which the hand-over condition has
             // aligned with it. Turning the gripper on the way would sweep the fingers through
             // the bolt (measured: bolts knocked over in the dynamic mode).
             None => return self.line_to(tip, point),
         };
-        let down = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
-            * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI);
         let goal = Pose::from_parts(nalgebra::Translation3::from(Vector3::from(point)), down);
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
@@ -696,7 +755,14 @@ impl<'a> Controller<'a> {
         let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
         let r_obj = q.to_rotation_matrix();
         let yaw = yaw_of(object.rotation);
-        let upright = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        // Upright either way up, whichever is nearer (a bolt is symmetric; task 3's right
+        // gripper holds it by the end that stood on the table).
+        let upright = if r_obj[(2, 2)] >= 0.0 {
+            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
+        } else {
+            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
+                * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI)
+        };
         let correction = upright * r_obj.inverse();
         let p_obj = Vector3::from(object.position);
         let offset = correction * (p_obj - tip.translation.vector);
@@ -706,16 +772,28 @@ impl<'a> Controller<'a> {
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
 
+    /// Task 3: the IK line that takes the right fingertips to `point` on the bolt held by the
+    /// left gripper, turning the gripper axis onto the bolt's axis (pointing from `point` at
+    /// the bolt's centre, so the fingers close around the bolt's free half) the short way.
+    fn receive_line(&self, tip: &Pose<f32>, frame: &SensorFrame, point: [f32; 3]) -> IkLine {
+        let centre = frame.objects.first().map_or(point, |o| o.position);
+        let along = Vector3::from(centre) - Vector3::from(point);
+        let axis = tip.rotation.matrix().column(2).into_owned();
+        let turn = nalgebra::Rotation3::rotation_between(&axis, &along);
+        let goal_rotation = match turn {
+            Some(turn) if along.norm() > 1e-4 => turn * tip.rotation,
+            // Antiparallel or degenerate: keep the rotation (the line still reaches the point).
+            _ => tip.rotation,
+        };
+        let goal = Pose::from_parts(nalgebra::Translation3::from(Vector3::from(point)), goal_rotation);
+        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
+    }
+
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {
         let [x, y, z] = to;
         let goal = pose(*from.rotation.matrix(), Vector3::new(x, y, z));
         IkLine::new(*from, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
-}
-
-/// The yaw (rotation of the x axis about z, rad) of the unit quaternion `(w, x, y, z)`.
-fn yaw_of([w, x, y, z]: [f32; 4]) -> f32 {
-    libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 }
 
 /// The safety filter's shape of a frame's obstacle box (base frame).

@@ -176,8 +176,13 @@ pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> P
             if !ev.ready_for_ik {
                 Phase::Approach
             } else if handover && side == Side::Right {
-                // The bolt is in the left gripper: take it only while the left arm offers it.
-                if ev.partner == Phase::HandOver { Phase::Receive } else { Phase::Approach }
+                // Take the bolt while the left arm carries or offers it (training grants the
+                // receipt wherever the left gripper holds the bolt).
+                if matches!(ev.partner, Phase::Transport | Phase::HandOver) {
+                    Phase::Receive
+                } else {
+                    Phase::Approach
+                }
             } else {
                 Phase::Grasp
             }
@@ -199,12 +204,18 @@ pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> P
             }
         }
         Phase::Transport => {
-            if !ev.near_target {
-                Phase::Transport
-            } else if handover && side == Side::Left {
-                Phase::HandOver
-            } else {
+            if handover && side == Side::Left {
+                // Offer the bolt at the hand-over point, or hold still where it is as soon as
+                // the right arm comes for it.
+                if ev.near_target || ev.partner == Phase::Receive {
+                    Phase::HandOver
+                } else {
+                    Phase::Transport
+                }
+            } else if ev.near_target {
                 Phase::Place
+            } else {
+                Phase::Transport
             }
         }
         Phase::HandOver => {
@@ -361,8 +372,16 @@ mod tests {
         // Left picks and carries to the hand-over point, then offers.
         assert_eq!(step(t, Side::Left, Phase::Approach, |e| e.ready_for_ik = true), Phase::Grasp);
         assert_eq!(step(t, Side::Left, Phase::Transport, |e| e.near_target = true), Phase::HandOver);
-        // Right approaches but waits until the left arm offers.
+        // ... or holds still as soon as the right arm comes for the bolt.
+        assert_eq!(step(t, Side::Left, Phase::Transport, |e| e.partner = Phase::Receive), Phase::HandOver);
+        assert_eq!(step(t, Side::Left, Phase::Transport, |e| e.partner = Phase::Approach), Phase::Transport);
+        // Right approaches but waits until the left arm has the bolt.
         assert_eq!(step(t, Side::Right, Phase::Approach, |e| e.ready_for_ik = true), Phase::Approach);
+        let carried = |e: &mut PhaseEvents| {
+            e.ready_for_ik = true;
+            e.partner = Phase::Transport;
+        };
+        assert_eq!(step(t, Side::Right, Phase::Approach, carried), Phase::Receive);
         let offered = |e: &mut PhaseEvents| {
             e.ready_for_ik = true;
             e.partner = Phase::HandOver;

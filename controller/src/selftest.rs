@@ -52,16 +52,25 @@ pub fn hash_command(mut h: u64, c: &CommandFrame) -> u64 {
     fnv1a64(h, &s.faults.0.to_le_bytes())
 }
 
-/// The first frame of the scripted stream for `task` (in the box task the left handle, the
-/// left arm's grasp point, is the one placed ahead of the fingertips).
+/// The first frame of the scripted stream for `task` (in the box task the handles, the arms'
+/// grasp points, are the ones placed ahead of the fingertips).
 pub fn first_frame(task: TaskId, left: &ArmModel<f32>) -> SensorFrame {
     let tip = left.forward(&START_Q[0], ToolFrame::Fingertips);
     let palm = left.forward(&START_Q[0], ToolFrame::Palm);
     let axis = (tip.translation.vector - palm.translation.vector).normalize();
-    let bolt = tip.translation.vector + axis * 0.05;
-    let ahead = [bolt.x, bolt.y, bolt.z];
-    let (object0, target0) =
-        if task == TaskId::BoxTransport { ([0.9, 0.0, 0.85], ahead) } else { (ahead, [0.75, 0.15, 0.95]) };
+    let at = |d: f32| {
+        let p = tip.translation.vector + axis * d;
+        [p.x, p.y, p.z]
+    };
+    // The bolt 5 cm ahead on the gripper axis: IK takes over at once. The box's handles 12 cm
+    // ahead of each gripper (the arms are mirror images in y at START_Q): the arms approach
+    // (and the base drives) first, and the grasp begins when both are ready.
+    let mirrored = |[x, y, z]: [f32; 3]| [x, -y, z];
+    let (object0, target0, target1) = if task == TaskId::BoxTransport {
+        ([0.9, 0.0, 0.85], at(0.12), mirrored(at(0.12)))
+    } else {
+        (at(0.05), [0.75, 0.15, 0.95], [0.75, -0.15, 0.95])
+    };
     SensorFrame {
         sequence: 1,
         timestamp_us: 1_000_000,
@@ -72,7 +81,7 @@ pub fn first_frame(task: TaskId, left: &ArmModel<f32>) -> SensorFrame {
             WirePose { position: object0, rotation: [1.0, 0.0, 0.0, 0.0] },
             WirePose { position: [0.80, -0.25, 0.80], rotation: [1.0, 0.0, 0.0, 0.0] },
         ],
-        targets: [target0, [0.75, -0.15, 0.95]],
+        targets: [target0, target1],
         obstacles: [
             ObstacleBox { center: [0.85, 0.0, 0.70], half_extents: [0.30, 0.50, 0.05], yaw: 0.0 },
             ObstacleBox::default(),

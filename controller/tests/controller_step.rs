@@ -189,7 +189,7 @@ fn the_ik_phase_brings_the_fingertips_to_the_object_then_closes() {
 /// The committed hashes of 10,000 cycles: if the controller's arithmetic changes, these change
 /// (and must be re-committed deliberately). The firmware example computes the same on the
 /// Cortex-M4F.
-const GOLDEN_HASHES: [u64; 2] = [0x7a1c_11dc_c8d9_1ab9, 0x59ad_0b75_90f5_4a1e];
+const GOLDEN_HASHES: [u64; 2] = [0x2fb2_81b4_e373_b67a, 0xa5fb_80ea_16b8_88bb];
 
 #[test]
 fn golden_10k_cycle_hash() {

@@ -156,6 +156,7 @@ fn run_scenarios(config: FilterConfig<f64>, count: usize, seed: u64) {
                 obstacles: &obstacles,
                 held: [None, None],
                 gripper_touches_obstacles: [false; 2],
+                hand_over: false,
             });
             if out.report.intervened {
                 interventions += 1;

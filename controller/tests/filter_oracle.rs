@@ -147,6 +147,7 @@ fn matches_clarabel_on_10000_robot_states() {
             obstacles: &obstacles,
             held: s.held,
             gripper_touches_obstacles: [false; 2],
+            hand_over: false,
         };
         f.build_problem(&input).expect("finite input");
         let p = f.problem().clone();
@@ -209,6 +210,7 @@ fn f32_filter_matches_clarabel_within_1e_4() {
             obstacles: &obstacles,
             held,
             gripper_touches_obstacles: [false; 2],
+            hand_over: false,
         };
         let out = f.filter(&input);
         // The oracle solves the f32 problem's data in f64.
@@ -293,6 +295,7 @@ fn safe_proposals_come_back_unchanged_and_outputs_are_feasible() {
             obstacles: &obstacles,
             held: [None, None],
             gripper_touches_obstacles: [false; 2],
+            hand_over: false,
         };
         f.build_problem(&input).expect("finite");
         let p = f.problem().clone();
@@ -338,6 +341,7 @@ fn non_finite_input_gives_the_braking_fallback() {
         obstacles: &[],
         held: [None, None],
         gripper_touches_obstacles: [false; 2],
+        hand_over: false,
     });
     assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::NonFiniteInput);
     // Brakes at 10 rad/s² for one 10 ms cycle: 0.5 -> 0.4 rad/s.
@@ -357,6 +361,7 @@ fn non_finite_input_gives_the_braking_fallback() {
         obstacles: &bad_obstacle,
         held: [None, None],
         gripper_touches_obstacles: [false; 2],
+        hand_over: false,
     });
     assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::NonFiniteInput);
     assert_eq!(out.qdot, [[0.0; ARM_DOF]; 2]);

@@ -4,7 +4,10 @@
 use marc_controller::task::observation::{
     LastActions, ObservationInputs, PoseObs, build_observation, canonical, index, quaternion_of,
 };
-use marc_controller::task::predicates::{aligned, distance, ready_for_ik, within_reach};
+use marc_controller::task::predicates::{
+    HANDOVER_GRASP_OFFSET_M, aligned, bar_grasp_rotation, bolt_half_point, distance, ready_for_ik,
+    within_reach, yaw_of,
+};
 use marc_controller::task::{AgentRole, OBS_DIM, TaskId};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -149,4 +152,43 @@ fn task_definitions() {
     assert_eq!(TaskId::BoxTransport.agents(), &[AgentRole::Wheels, AgentRole::LeftArm, AgentRole::RightArm]);
     assert_eq!(TaskId::ALL.map(|t| t.episode_steps()), [20, 30, 25, 50], "paper section 4 episode lengths");
     assert_eq!(TaskId::from_name("nope"), None);
+}
+
+#[test]
+fn bolt_half_points_lie_on_the_axis_towards_the_given_side() {
+    let centre = [0.5, -0.1, 0.4];
+    // Upright bolt: the upper half for a point above, the lower for one below.
+    let up = bolt_half_point(centre, [1.0, 0.0, 0.0, 0.0], [0.5, -0.1, 2.0]);
+    assert_eq!(up, [0.5, -0.1, 0.4 + HANDOVER_GRASP_OFFSET_M]);
+    let down = bolt_half_point(centre, [1.0, 0.0, 0.0, 0.0], [0.9, 0.3, 0.0]);
+    assert_eq!(down, [0.5, -0.1, 0.4 - HANDOVER_GRASP_OFFSET_M]);
+    // A bolt lying along +y (turned 90° about x): its axis is -y... or +y; the point follows
+    // `toward`, whatever the sign of the axis.
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let lying = [h, h, 0.0, 0.0];
+    for (toward_y, sign) in [(1.0f32, 1.0f32), (-1.0, -1.0)] {
+        let p = bolt_half_point(centre, lying, [0.5, toward_y, 0.4]);
+        assert!((p[0] - 0.5).abs() < 1e-6 && (p[2] - 0.4).abs() < 1e-6, "{p:?}");
+        assert!((p[1] - (-0.1 + sign * HANDOVER_GRASP_OFFSET_M)).abs() < 1e-6, "{p:?}");
+    }
+}
+
+#[test]
+fn bar_grasps_point_down_across_the_bar_and_turn_the_short_way() {
+    for bar in [-2.5f32, -0.3, 0.0, 0.8, 3.0] {
+        for current in [-3.0f32, -1.0, 0.0, 1.5, 3.1] {
+            let r = bar_grasp_rotation(bar, current);
+            // Gripper axis (z) straight down.
+            assert!((r.matrix()[(2, 2)] + 1.0).abs() < 1e-5);
+            // Its x axis along the bar, either way; the one within 90° of the current yaw.
+            let yaw = r.matrix()[(1, 0)].atan2(r.matrix()[(0, 0)]);
+            let off_bar = (yaw - bar).sin().abs();
+            assert!(off_bar < 1e-4, "bar {bar} yaw {yaw}");
+            assert!((yaw - current).cos() >= -1e-4, "bar {bar} current {current} yaw {yaw}");
+        }
+    }
+    let q = marc_controller::task::observation::quaternion_of(
+        &Rotation3::from_axis_angle(&Vector3::z_axis(), 0.7).into_inner(),
+    );
+    assert!((yaw_of(q) - 0.7).abs() < 1e-6);
 }

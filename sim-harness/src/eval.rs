@@ -96,7 +96,13 @@ pub fn world_command(command: &CommandFrame) -> Command {
             *v = f64::from(*c);
         }
     }
-    Command { arm_q_target: q, gripper_closed: command.gripper_closed, wheels: command.wheels.map(f64::from) }
+    let arm_qdot_feedforward = command.arm_qdot.map(|arm| arm.map(f64::from));
+    Command {
+        arm_q_target: q,
+        arm_qdot_feedforward,
+        gripper_closed: command.gripper_closed,
+        wheels: command.wheels.map(f64::from),
+    }
 }
 
 /// Runs one episode of `controller` (reset first) on `world` (reset by the caller) for at most

@@ -125,7 +125,12 @@ fn kinematic_and_dynamic_grippers_agree_without_contact() {
             qa[3] += -0.3 * (1.0 * t).sin();
             qa[5] += 0.2 * (2.0 * t).sin();
         }
-        let command = Command { arm_q_target: q, gripper_closed: [false; 2], wheels: [0.0; 8] };
+        let command = Command {
+            arm_q_target: q,
+            arm_qdot_feedforward: [[0.0; 7]; 2],
+            gripper_closed: [false; 2],
+            wheels: [0.0; 8],
+        };
         for env in [&mut kin, &mut dynm] {
             env.world_mut().set_command(command);
             env.world_mut().advance(CONTROL_DT_S);

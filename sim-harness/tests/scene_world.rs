@@ -68,7 +68,12 @@ fn arm_driven_into_the_other_arm_is_a_self_collision() {
     let mut q = w.robot().arm_q;
     q[0] = [-1.2, 1.2, 0.0, -0.3, 0.0, 0.0, 0.0];
     q[1] = [1.2, 1.2, 0.0, -0.3, 0.0, 0.0, 0.0];
-    w.set_command(Command { arm_q_target: q, gripper_closed: [false; 2], wheels: [0.0; 8] });
+    w.set_command(Command {
+        arm_q_target: q,
+        arm_qdot_feedforward: [[0.0; 7]; 2],
+        gripper_closed: [false; 2],
+        wheels: [0.0; 8],
+    });
     w.advance(3.0);
     assert_eq!(w.robot().arm_q, q);
     let c = w.contacts();
@@ -85,7 +90,12 @@ fn gripper_pushed_into_the_table_is_an_object_collision() {
     let goal = marc_ik::Pose::from_parts(nalgebra::Translation3::new(0.70, 0.12, 0.33), down);
     let sol = w.geometry().arms()[0].solve_nearest(&goal, marc_ik::ToolFrame::Fingertips, &q[0]).expect("ik");
     q[0] = sol.q;
-    w.set_command(Command { arm_q_target: q, gripper_closed: [false; 2], wheels: [0.0; 8] });
+    w.set_command(Command {
+        arm_q_target: q,
+        arm_qdot_feedforward: [[0.0; 7]; 2],
+        gripper_closed: [false; 2],
+        wheels: [0.0; 8],
+    });
     w.advance(3.0);
     let tip = w.tools().fingertips[0].translation.vector;
     assert!(tip.z < 0.35, "tip {tip:?}");
@@ -103,7 +113,12 @@ fn joints_move_at_most_at_their_speed_limits() {
     for qj in q[0].iter_mut() {
         *qj += 1.0;
     }
-    w.set_command(Command { arm_q_target: q, gripper_closed: [false; 2], wheels: [0.0; 8] });
+    w.set_command(Command {
+        arm_q_target: q,
+        arm_qdot_feedforward: [[0.0; 7]; 2],
+        gripper_closed: [false; 2],
+        wheels: [0.0; 8],
+    });
     w.advance(0.1);
     let limits = *w.geometry().arms()[0].speed_limits();
     for j in 0..7 {
@@ -139,4 +154,33 @@ fn malformed_scene_files_are_refused_with_the_place() {
         SceneSpec::from_toml(&box_scene.replace("on_object = \"box\"", "on_object = \"crate\""), "b.toml")
             .expect_err("unknown object");
     assert!(err.to_string().contains("no object is called \"crate\""), "{err}");
+}
+
+#[test]
+fn a_granted_grasp_holds_the_object_ahead_of_the_fingertips_as_asked() {
+    for fidelity in [Fidelity::Kinematic, Fidelity::Dynamic] {
+        let robot = load_robot().expect("robot");
+        let geometry = Arc::new(RobotGeometry::from_description(&robot).expect("geometry"));
+        let scene = Arc::new(load_shipped(TaskId::BoltHandover).expect("scene"));
+        let mut w = World::new(scene, geometry, fidelity);
+        w.reset(3);
+        let ahead = 0.025;
+        w.grant_grasp(0, 0, ahead);
+        let tip = w.tools().fingertips[0];
+        let expected = tip.translation.vector + tip.rotation.matrix().column(2) * ahead;
+        let got = w.objects()[0].pose.translation.vector;
+        assert!((got - expected).norm() < 1e-9, "{fidelity:?}: {got:?} vs {expected:?}");
+        assert_eq!(w.held_by(0), Some(0));
+        // Held where it was put: the object moves with the gripper, the offset kept.
+        let mut q = w.robot().arm_q;
+        q[0][0] += 0.05;
+        let mut c = *w.command();
+        c.arm_q_target = q;
+        w.set_command(c);
+        w.advance(0.2);
+        let tip = w.tools().fingertips[0];
+        let expected = tip.translation.vector + tip.rotation.matrix().column(2) * ahead;
+        let got = w.objects()[0].pose.translation.vector;
+        assert!((got - expected).norm() < 2e-3, "{fidelity:?} after a move: {got:?} vs {expected:?}");
+    }
 }

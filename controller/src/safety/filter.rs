@@ -202,6 +202,11 @@ pub struct FilterInput<'a, T: Real> {
     /// or setting one down: its capsule, a bound of the whole gripper, reaches 10 cm past the
     /// fingertip centre). Its other bodies keep their margins.
     pub gripper_touches_obstacles: [bool; ARMS],
+    /// Task 3's exchange: the two grippers may meet, and each held object may touch the other
+    /// arm's gripper and the other held object (it is the same bolt; the receiving gripper closes around the bolt the other one holds; both
+    /// gripper capsules, bounds of whole grippers, overlap long before the fingers do). Every
+    /// other pair keeps its margin.
+    pub hand_over: bool,
 }
 
 /// How the cycle's filter ended. Anything but `Solved` means the fallback was commanded.
@@ -674,10 +679,12 @@ impl<T: Real> SafetyFilter<T> {
         });
         let mut collect = Collector::new(c.activation_distance, c.safety_distance, &mut self.pairs);
         let [left_bodies, right_bodies] = &arm_bodies;
-        // Left × right.
-        for a in left_bodies {
-            for b in right_bodies {
-                collect.test(a, b);
+        // Left × right (in a hand-over the grippers may meet).
+        for (i, a) in left_bodies.iter().enumerate() {
+            for (j, b) in right_bodies.iter().enumerate() {
+                if !(input.hand_over && i == GRIPPER_BODY && j == GRIPPER_BODY) {
+                    collect.test(a, b);
+                }
             }
         }
         for ((arm, bodies), held) in arm_bodies.iter().enumerate().zip(held_bodies.iter()) {
@@ -697,8 +704,10 @@ impl<T: Real> SafetyFilter<T> {
                 }
             }
             if let Some(h) = held {
-                for b in others {
-                    collect.test(h, b);
+                for (b, body) in others.iter().enumerate() {
+                    if !(input.hand_over && b == GRIPPER_BODY) {
+                        collect.test(h, body);
+                    }
                 }
                 // Own arm: links 1-5 (link 6, 7 and the gripper hold it).
                 for b in bodies.iter().take(5) {
@@ -714,7 +723,9 @@ impl<T: Real> SafetyFilter<T> {
                 }
             }
         }
-        if let [Some(h0), Some(h1)] = &held_bodies {
+        if let [Some(h0), Some(h1)] = &held_bodies
+            && !input.hand_over
+        {
             collect.test(h0, h1);
         }
         let (count, truncated, smallest) = (collect.count, collect.truncated, collect.smallest);

@@ -45,3 +45,38 @@ pub fn ready_for_ik(
 ) -> bool {
     within_reach(fingertips, object, handover_distance) && aligned(palm, fingertips, object, tolerance)
 }
+
+/// The gripper rotation (base frame) that grasps a bar running along `bar_yaw` (rad, about the
+/// base's z axis; a handle bar of the plate or the box): pointing straight down with the
+/// fingers across the bar. Of the two such yaws (`bar_yaw` and `bar_yaw + π`) the one nearer
+/// `current_yaw` (the gripper's own, rad) is taken, so the wrist turns the short way.
+pub fn bar_grasp_rotation(bar_yaw: f32, current_yaw: f32) -> nalgebra::Rotation3<f32> {
+    let flipped = bar_yaw + core::f32::consts::PI;
+    let off = |a: f32| libm::fabsf(libm::remainderf(a - current_yaw, core::f32::consts::TAU));
+    let yaw = if off(bar_yaw) <= off(flipped) { bar_yaw } else { flipped };
+    nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), yaw)
+        * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), core::f32::consts::PI)
+}
+
+/// The yaw (rotation of the x axis about z, rad) of the unit quaternion `(w, x, y, z)`.
+pub fn yaw_of([w, x, y, z]: [f32; 4]) -> f32 {
+    libm::atan2f(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+}
+
+/// Task 3: how far from the bolt's centre each gripper holds it, along the bolt's axis, m. The
+/// left gripper holds one half and the right the other, so the two grippers' fingers (4 cm
+/// long) do not meet at the hand-over.
+pub const HANDOVER_GRASP_OFFSET_M: f32 = 0.025;
+
+/// The point on the bolt's axis [`HANDOVER_GRASP_OFFSET_M`] from its `centre` towards `toward`
+/// (same frame, m); `rotation` is the bolt's unit quaternion `(w, x, y, z)`, its axis the z
+/// axis. A `toward` on the bolt's mid-plane gives the end along +z.
+pub fn bolt_half_point(centre: [f32; 3], rotation: [f32; 4], toward: [f32; 3]) -> [f32; 3] {
+    let [w, x, y, z] = rotation;
+    // Third column of the rotation matrix of (w, x, y, z).
+    let [ax, ay, az] = [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)];
+    let ([cx, cy, cz], [tx, ty, tz]) = (centre, toward);
+    let along = ax * (tx - cx) + ay * (ty - cy) + az * (tz - cz);
+    let s = if along < 0.0 { -HANDOVER_GRASP_OFFSET_M } else { HANDOVER_GRASP_OFFSET_M };
+    [cx + s * ax, cy + s * ay, cz + s * az]
+}

@@ -23,7 +23,9 @@ use marc_controller::bundle::PhaseParams;
 use marc_controller::task::observation::{
     LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of,
 };
-use marc_controller::task::predicates::ready_for_ik;
+use marc_controller::task::predicates::{
+    HANDOVER_GRASP_OFFSET_M, bar_grasp_rotation, bolt_half_point, ready_for_ik, yaw_of,
+};
 use marc_controller::task::{AgentRole, MAX_AGENTS, OBS_DIM, TaskId, WHEEL_ACTION_DIM};
 use marc_ik::{ARM_DOF, Pose, ToolFrame};
 use nalgebra::{Matrix3, Point3, Vector3};
@@ -311,6 +313,7 @@ impl TaskEnv {
                         for j in 0..ARM_DOF {
                             c.arm_q_target[arm][j] =
                                 q[arm][j] + f64::from(qdot[arm][j]) * crate::world::CONTROL_DT_S;
+                            c.arm_qdot_feedforward[arm][j] = f64::from(qdot[arm][j]);
                         }
                     }
                     self.world.set_command(c);
@@ -343,7 +346,7 @@ impl TaskEnv {
         let w = &self.world;
         let tip = w.tools().fingertips[arm].translation.vector;
         let palm = w.tools().palms[arm].translation.vector;
-        let grasp = w.objects()[object].pose.translation.vector;
+        let grasp = self.grasp_point(arm, object);
         let ok = ready_for_ik(
             &p3(&palm),
             &p3(&tip),
@@ -351,10 +354,58 @@ impl TaskEnv {
             self.params.handover_distance_m,
             self.params.alignment_tolerance_m,
         );
+        let bar = (self.task == TaskId::BeamPlate && arm == 0).then_some(object);
+        let ok = ok && self.grasp_reachable(arm, grasp, bar);
         if ok {
-            self.world.grant_grasp(arm, object);
+            // Task 3's grippers hold the bolt by one half (the controller's grasp points).
+            let ahead = if self.task == TaskId::BoltHandover { HANDOVER_GRASP_OFFSET_M } else { 0.0 };
+            self.world.grant_grasp(arm, object, f64::from(ahead));
         }
         ok
+    }
+
+    /// Where arm `arm` grasps `object` (world frame, m), as the controller's grasp line does:
+    /// the object's centre, except in task 3, where the left gripper takes the standing bolt by
+    /// its upper half and the right one the half away from the left fingertips.
+    fn grasp_point(&self, arm: usize, object: usize) -> Vector3<f64> {
+        let pose = self.world.objects()[object].pose;
+        let centre = pose.translation.vector;
+        if self.task != TaskId::BoltHandover {
+            return centre;
+        }
+        let toward = if arm == 0 {
+            centre + Vector3::z()
+        } else {
+            2.0 * centre - self.world.tools().fingertips[0].translation.vector
+        };
+        let rotation = quaternion_of(&pose.rotation.matrix().cast::<f32>());
+        let point = bolt_half_point(p3(&centre), rotation, p3(&toward));
+        Vector3::from(point.map(f64::from))
+    }
+
+    /// The controller's grasp line of arm `arm` can end at `point` (world frame, m) within the
+    /// joint limits: gripper turned straight down across the bar of object `bar` (the plate's
+    /// handle, the box's bars), or keeping its rotation (a bolt). An instant grant must not
+    /// promise what the IK phase cannot do: measured, box-transport policies trained without
+    /// this check stretched both arms to 10 cm short of handles out of their reach, and with
+    /// the controller in the loop every grasp line failed its IK.
+    fn grasp_reachable(&self, arm: usize, point: Vector3<f64>, bar: Option<usize>) -> bool {
+        let w = &self.world;
+        let to_base = w.base_pose().inverse();
+        let tip = to_base * w.tools().fingertips[arm];
+        let rotation = match bar.and_then(|i| w.objects().get(i)) {
+            Some(o) => {
+                let r = (to_base * o.pose).rotation;
+                let bar_yaw = yaw_of(quaternion_of(&r.matrix().cast::<f32>()));
+                let x = tip.rotation.matrix().column(0);
+                bar_grasp_rotation(bar_yaw, x.y.atan2(x.x) as f32).cast::<f64>()
+            }
+            None => tip.rotation,
+        };
+        let goal = Pose::from_parts((to_base * Point3::from(point)).into(), rotation);
+        w.geometry().arms()[arm]
+            .solve_nearest(&goal, ToolFrame::Fingertips, &w.robot().arm_q[arm])
+            .is_ok_and(|s| s.within_limits)
     }
 
     fn arm_rewards(&mut self, c: &Contacts) -> [f32; MAX_AGENTS] {
@@ -426,8 +477,9 @@ impl TaskEnv {
             }
             let handover = self.task == TaskId::BoltHandover;
             if !holds {
-                // Task 3's right arm: its "object" before the receipt is the left gripper.
-                let goal = if handover && arm == 1 { tips[0] } else { obj };
+                // Task 3's right arm: before the receipt it goes for its half of the bolt in
+                // the left gripper.
+                let goal = if handover { self.grasp_point(arm, object) } else { obj };
                 t.d_object = (tips[arm] - goal).norm();
                 t.alignment = unit(goal - tips[arm]).dot(&unit(tips[arm] - palms[arm]));
             } else {
@@ -441,7 +493,13 @@ impl TaskEnv {
             t.sixth = match self.task {
                 TaskId::BoltPickPlace if !holds => (tips[arm].z - obj.z).abs(),
                 TaskId::BeamPlate if arm == 0 => self.plate_yaw_error(),
-                TaskId::BoltHandover => unit(tips[0] - palms[0]).dot(&unit(palms[1] - tips[1])),
+                // The hand-orientation term counts while it matters, the hand-over's approach:
+                // the left arm carrying the bolt, the right arm coming for it. Counted always,
+                // it paid the left arm more (0.1 per step) for facing the right gripper than
+                // picking the bolt ever did (measured: 2 M steps, left pick-up 16 % falling to 0).
+                TaskId::BoltHandover if (arm == 0) == holds => {
+                    unit(tips[0] - palms[0]).dot(&unit(palms[1] - tips[1]))
+                }
                 _ => 0.0,
             };
         }
@@ -474,7 +532,10 @@ impl TaskEnv {
             (Some(b), Some(i)) => (self.world.objects()[i].pose.translation.vector - b).norm(),
             _ => 0.0,
         };
-        let reached = !self.info.lifted && d.iter().all(|&x| x < f64::from(self.params.handover_distance_m));
+        let box_index = self.own_object(0);
+        let reached = !self.info.lifted
+            && d.iter().all(|&x| x < f64::from(self.params.handover_distance_m))
+            && (0..2).all(|a| self.grasp_reachable(a, self.target_point(a).coords, box_index));
         if reached {
             self.info.lifted = true;
             self.info.placed = [true; 2];
@@ -515,6 +576,11 @@ impl TaskEnv {
 
     /// The joint command that holds every joint where it is.
     pub fn hold_command(&self) -> Command {
-        Command { arm_q_target: self.world.robot().arm_q, gripper_closed: [false; 2], wheels: [0.0; 8] }
+        Command {
+            arm_q_target: self.world.robot().arm_q,
+            arm_qdot_feedforward: [[0.0; ARM_DOF]; 2],
+            gripper_closed: [false; 2],
+            wheels: [0.0; 8],
+        }
     }
 }

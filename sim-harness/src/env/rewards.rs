@@ -13,7 +13,12 @@
 //!   penalty −0.1 v_o, with v_o the plate's rotation angle from its target orientation (rad).
 //! - Task 3's `v_gl · v_gr` uses the left gripper's approach axis (palm→tip) and the right
 //!   gripper's reversed axis (tip→palm): grippers that face each other for the hand-over score
-//!   +1, which is what +φ6 is meant to reward.
+//!   +1, which is what +φ6 is meant to reward. It counts only during the hand-over's approach
+//!   (the left arm while it holds the bolt, the right arm until it has it): counted always, it
+//!   paid the left arm more for facing the right gripper than picking the bolt ever did.
+//! - Task 3's grasp points are the bolt's halves ([`marc_controller::task::predicates::bolt_half_point`]),
+//!   as the controller grasps it: `d_O` of the right arm is to its half of the bolt in the left
+//!   gripper.
 //! - Task 4's `d_T` for the wheel agent is the mean of both arms' distances to their handles;
 //!   `d_{o,o'}` is how far the box moved during the step (m).
 

@@ -26,6 +26,8 @@ pub struct TrainingFilter {
     obstacles: Vec<Obstacle<f32>>,
     held: [Option<Capsule<f32>>; 2],
     last_qdot: [[f32; ARM_DOF]; 2],
+    /// Task 3: while the left arm holds the bolt, the grippers may meet (as in the controller).
+    hand_over_task: bool,
     /// Control periods the filter changed the proposal (for statistics).
     pub interventions: u64,
 }
@@ -58,7 +60,14 @@ impl TrainingFilter {
                 Obstacle { shape: obstacle_shape(&b), collides_with_held: true }
             })
             .collect();
-        Some(TrainingFilter { filter, obstacles, held, last_qdot: [[0.0; ARM_DOF]; 2], interventions: 0 })
+        Some(TrainingFilter {
+            filter,
+            obstacles,
+            held,
+            last_qdot: [[0.0; ARM_DOF]; 2],
+            hand_over_task: scene.task == TaskId::BoltHandover,
+            interventions: 0,
+        })
     }
 
     /// Starts an episode.
@@ -83,6 +92,7 @@ impl TrainingFilter {
             obstacles: &self.obstacles,
             held: [0, 1].map(|a| if holding[a] { self.held[a] } else { None }),
             gripper_touches_obstacles: holding,
+            hand_over: self.hand_over_task && holding[0],
         };
         let out = self.filter.filter(&input);
         self.interventions += u64::from(out.report.intervened);

@@ -126,7 +126,9 @@ impl DynamicBackend {
     pub(crate) fn period(&mut self, world: &mut World, dt: f64) {
         let h = dt / f64::from(SUBSTEPS_PER_PERIOD);
         let (kp, kd) = (SERVO_OMEGA_RAD_S * SERVO_OMEGA_RAD_S, 2.0 * SERVO_OMEGA_RAD_S);
-        for _ in 0..SUBSTEPS_PER_PERIOD {
+        for substep in 0..SUBSTEPS_PER_PERIOD {
+            // Time left until the command's target is due, s.
+            let remaining = dt - f64::from(substep) * h;
             world.move_base(h);
             for arm in 0..2 {
                 let model = &world.geometry.arms()[arm];
@@ -134,9 +136,17 @@ impl DynamicBackend {
                 for j in 0..ARM_DOF {
                     let target = world.command.arm_q_target[arm][j].clamp(lo[j], hi[j]);
                     let target = if target.is_finite() { target } else { world.robot.arm_q[arm][j] };
+                    let feedforward = world.command.arm_qdot_feedforward[arm][j];
+                    let feedforward =
+                        if feedforward.is_finite() { feedforward.clamp(-vmax[j], vmax[j]) } else { 0.0 };
+                    // The drive's interpolated setpoint: on the way to the target, arriving at
+                    // the end of the period at the feed-forward speed (the target itself for a
+                    // plain position command). Without it a command that moves the target
+                    // along with the joint (q + q̇·dt) would only reach kp·dt/kd = 20 % of q̇.
+                    let setpoint = target - feedforward * remaining;
                     let (q, v) = (world.robot.arm_q[arm][j], world.arm_qdot[arm][j]);
-                    let accel =
-                        (kp * (target - q) - kd * v).clamp(-SERVO_MAX_ACCEL_RAD_S2, SERVO_MAX_ACCEL_RAD_S2);
+                    let accel = (kp * (setpoint - q) + kd * (feedforward - v))
+                        .clamp(-SERVO_MAX_ACCEL_RAD_S2, SERVO_MAX_ACCEL_RAD_S2);
                     let v = (v + accel * h).clamp(-vmax[j], vmax[j]);
                     let q = q + v * h;
                     // A joint at its limit stops there.

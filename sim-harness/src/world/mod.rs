@@ -60,6 +60,11 @@ impl Fidelity {
 pub struct Command {
     /// Joint position targets, rad (left, right).
     pub arm_q_target: [[f64; ARM_DOF]; 2],
+    /// Joint velocity feed-forward, rad/s (left, right): the speed at which the command means
+    /// the joint to arrive at its target at the end of the period, as a drive's setpoint
+    /// interpolator uses it. Zero for a plain position command. The kinematic fidelity does
+    /// not need it (its joints reach a reachable target within the period anyway).
+    pub arm_qdot_feedforward: [[f64; ARM_DOF]; 2],
     /// Close (true) or open each gripper.
     pub gripper_closed: [bool; 2],
     /// Wheel command: four steer angles (rad), four wheel speeds (rad/s); the base moves with
@@ -183,7 +188,12 @@ impl World {
             steer: [0.0; 4],
             wheel_speed: [0.0; 4],
         };
-        let command = Command { arm_q_target: robot.arm_q, gripper_closed: [false; 2], wheels: [0.0; 8] };
+        let command = Command {
+            arm_q_target: robot.arm_q,
+            arm_qdot_feedforward: [[0.0; ARM_DOF]; 2],
+            gripper_closed: [false; 2],
+            wheels: [0.0; 8],
+        };
         let objects = scene
             .objects
             .iter()
@@ -224,8 +234,12 @@ impl World {
             wheel_speed: [0.0; 4],
         };
         self.arm_qdot = [[0.0; ARM_DOF]; 2];
-        self.command =
-            Command { arm_q_target: self.robot.arm_q, gripper_closed: [false; 2], wheels: [0.0; 8] };
+        self.command = Command {
+            arm_q_target: self.robot.arm_q,
+            arm_qdot_feedforward: [[0.0; ARM_DOF]; 2],
+            gripper_closed: [false; 2],
+            wheels: [0.0; 8],
+        };
         for (state, spec) in self.objects.iter_mut().zip(self.scene.objects.iter()) {
             let [cx, cy, cz] = spec.area_center;
             let x = cx + spec.area_size[0] * (rng.unit() - 0.5);
@@ -459,11 +473,13 @@ impl World {
     }
 
     /// Training shortcut (the paper grants grasps without running IK): object `i` jumps into
-    /// arm `arm`'s gripper (its frame on the fingertip centre, its rotation kept) and is held.
-    pub fn grant_grasp(&mut self, arm: usize, i: usize) {
+    /// arm `arm`'s gripper (its frame `ahead` m beyond the fingertip centre along the gripper
+    /// axis, its rotation kept) and is held.
+    pub fn grant_grasp(&mut self, arm: usize, i: usize, ahead: f64) {
         let tip = self.tools.fingertips[arm];
         if let Some(o) = self.objects.get_mut(i) {
-            o.pose.translation = tip.translation;
+            let axis = tip.rotation.matrix().column(2).into_owned();
+            o.pose.translation.vector = tip.translation.vector + axis * ahead;
             o.held[arm] = Some(tip.inverse() * o.pose);
         }
         self.robot.finger_opening[arm] = 0.008;
