@@ -45,6 +45,9 @@ pub const MAX_FRAME_GAP_PERIODS: u64 = 3;
 pub const MAX_LINE_CYCLES: u32 = 100_000;
 /// Cycles an IK line waits at its goal for the fingertips to arrive (1 s at 100 Hz).
 pub const LINE_SETTLE_CYCLES: u32 = 100;
+/// Height above its target at which the place line lets an object go, m (it drops onto the
+/// surface).
+pub const PLACE_CLEARANCE_M: f32 = 0.003;
 /// Fastest measured joint speed at which an arm at the end of an IK line counts as at rest,
 /// rad/s (a 1 m lever then moves its fingertips under 3 cm/s).
 pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
@@ -767,8 +770,10 @@ impl<'a> Controller<'a> {
         let p_obj = Vector3::from(object.position);
         let offset = correction * (p_obj - tip.translation.vector);
         let goal_rotation = correction * tip.rotation;
-        let goal =
-            Pose::from_parts(nalgebra::Translation3::from(Vector3::from(target) - offset), goal_rotation);
+        // The object is let go just above its target: pressed onto the surface by the arm, it
+        // pivots in the grip and tips over once released (measured, dynamic mode).
+        let above = Vector3::from(target) + Vector3::z() * PLACE_CLEARANCE_M;
+        let goal = Pose::from_parts(nalgebra::Translation3::from(above - offset), goal_rotation);
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
 

@@ -60,3 +60,13 @@ fn checkpoints_round_trip_through_json_exactly_and_resume() {
     wrong.hidden = 128;
     assert!(Trainer::resume(config(4_000, 2), &wrong).unwrap_err().contains("width 128"));
 }
+
+#[test]
+fn episode_steps_must_be_a_sane_count() {
+    let mut c = config(8_000, 1);
+    c.episode_steps = Some(0);
+    let Err(e) = Trainer::new(c.clone()) else { panic!("episode_steps 0 accepted") };
+    assert!(e.contains("episode_steps"), "{e}");
+    c.episode_steps = Some(50);
+    assert!(Trainer::new(c).is_ok());
+}

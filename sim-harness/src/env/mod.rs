@@ -160,6 +160,10 @@ impl TaskEnv {
     pub fn max_steps(&self) -> u32 {
         self.max_steps
     }
+    /// Sets the decision steps per episode (at least 1), from the next reset on.
+    pub fn set_max_steps(&mut self, steps: u32) {
+        self.max_steps = steps.max(1);
+    }
     /// Episode facts so far.
     pub fn info(&self) -> &StepInfo {
         &self.info

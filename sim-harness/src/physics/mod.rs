@@ -75,6 +75,12 @@ pub const DEFAULT_SUBSTEP_S: f64 = 1.0 / 240.0;
 /// also the number of position updates per substep; see [`DEFAULT_SUBSTEP_S`] for the margins.
 pub const DEFAULT_SOLVER_ITERATIONS: usize = 4;
 
+/// Substeps after a release during which the object still ignores the bodies that held it
+/// (10 at 1/200 s: 50 ms, the fingers' first 5 mm of opening). A grasp made at an offset leaves
+/// a finger a few millimetres inside the object; contacts back at once would push it out at
+/// up to 3 m/s and knock a just-placed bolt over (measured, dynamic mode).
+pub const RELEASE_CLEAR_SUBSTEPS: u32 = 10;
+
 /// Default grasp-joint natural frequency, Hz (critically damped): 100 Hz.
 ///
 /// A rigid weld (rapier's joint default, 10⁶ Hz) between an infinitely stiff kinematic gripper
@@ -353,6 +359,9 @@ pub struct PhysicsWorld {
     ccd_solver: CCDSolver,
     entries: Vec<BodyEntry>,
     attachments: Vec<Attachment>,
+    /// Objects just let go, with the bodies that held them and the substeps left before their
+    /// contacts come back (see [`RELEASE_CLEAR_SUBSTEPS`]).
+    releasing: Vec<(BodyId, Vec<BodyId>, u32)>,
     disabled_pairs: Vec<PairKey>,
     steps: u64,
 }
@@ -376,6 +385,7 @@ impl Clone for PhysicsWorld {
             ccd_solver: self.ccd_solver.clone(),
             entries: self.entries.clone(),
             attachments: self.attachments.clone(),
+            releasing: self.releasing.clone(),
             disabled_pairs: self.disabled_pairs.clone(),
             steps: self.steps,
         }
@@ -425,6 +435,7 @@ impl PhysicsWorld {
             ccd_solver: CCDSolver::new(),
             entries: Vec::new(),
             attachments: Vec::new(),
+            releasing: Vec::new(),
             disabled_pairs: Vec::new(),
             steps: 0,
         })
@@ -678,6 +689,9 @@ impl PhysicsWorld {
                 {
                     body.wake_up(true);
                 }
+                let mut bodies = attachment.no_contact_with.clone();
+                bodies.push(attachment.holder);
+                self.releasing.push((attachment.object, bodies, RELEASE_CLEAR_SUBSTEPS));
                 removed += 1;
             } else {
                 kept.push(attachment);
@@ -698,9 +712,14 @@ impl PhysicsWorld {
     /// Rebuilds the disabled-pair list and the hook flags of attached objects' colliders.
     fn refresh_contact_filter(&mut self) {
         let mut pairs = Vec::new();
-        for a in &self.attachments {
-            let Some(obj) = self.entries.get(a.object.index()) else { continue };
-            for other in std::iter::once(a.holder).chain(a.no_contact_with.iter().copied()) {
+        // Held objects ignore their holders and fingers; just released ones still do.
+        let held = self.attachments.iter().map(|a| (a.object, a.no_contact_with.iter().chain([&a.holder])));
+        let released = self.releasing.iter().map(|(object, bodies, _)| (*object, bodies.iter().chain([])));
+        for (object, others) in
+            held.map(|(o, b)| (o, b.collect::<Vec<_>>())).chain(released.map(|(o, b)| (o, b.collect())))
+        {
+            let Some(obj) = self.entries.get(object.index()) else { continue };
+            for other in others {
                 if let Some(e) = self.entries.get(other.index()) {
                     pairs.push(pair_key(obj.handle, e.handle));
                 }
@@ -715,7 +734,8 @@ impl PhysicsWorld {
             if entry.kind != BodyKind::Dynamic {
                 continue;
             }
-            let attached = self.attachments.iter().any(|a| a.object.index() == index);
+            let attached = self.attachments.iter().any(|a| a.object.index() == index)
+                || self.releasing.iter().any(|(o, _, _)| o.index() == index);
             let hooks = if attached { ActiveHooks::FILTER_CONTACT_PAIRS } else { ActiveHooks::empty() };
             for &c in &entry.colliders {
                 if let Some(collider) = self.colliders.get_mut(c)
@@ -746,6 +766,16 @@ impl PhysicsWorld {
             &(),
         );
         self.steps += 1;
+        if !self.releasing.is_empty() {
+            for r in &mut self.releasing {
+                r.2 = r.2.saturating_sub(1);
+            }
+            let before = self.releasing.len();
+            self.releasing.retain(|r| r.2 > 0);
+            if self.releasing.len() != before {
+                self.refresh_contact_filter();
+            }
+        }
     }
 
     /// A body's pose (its frame, not its centre of mass); `None` for an unknown id. A fixed body's

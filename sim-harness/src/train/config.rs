@@ -49,6 +49,9 @@ pub struct TrainConfig {
     /// deployed), so the policy learns to live with it.
     #[serde(default)]
     pub safety_filter: bool,
+    /// Decision steps per training episode (default: the paper's, `TaskId::episode_steps`).
+    #[serde(default)]
+    pub episode_steps: Option<u32>,
 }
 
 impl TrainConfig {
@@ -79,6 +82,11 @@ impl TrainConfig {
             if v == 0 {
                 return Err(format!("{name} must be at least 1"));
             }
+        }
+        if let Some(n) = self.episode_steps
+            && !(1..=10_000).contains(&n)
+        {
+            return Err(format!("episode_steps must be in 1..=10000 (got {n})"));
         }
         if self.steps_per_update < self.envs {
             return Err(format!(

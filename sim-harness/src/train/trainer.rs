@@ -175,6 +175,9 @@ impl Trainer {
         if config.safety_filter && !env.set_safety_filter(true) {
             return Err("the safety filter could not be built for this scene".into());
         }
+        if let Some(n) = config.episode_steps {
+            env.set_max_steps(n);
+        }
         let mut rng = Rng::new(config.seed);
         let learners = task
             .agents()
