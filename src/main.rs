@@ -10,7 +10,8 @@
 //! - `marc expert`: run the scripted expert over many seeds and print its success table.
 //! - `marc export`: a training checkpoint → a controller bundle, accepted by the controller's
 //!   own checks; `marc inspect`: a bundle's header, contents and the controller's verdict.
-//! - `marc train`: multi-agent PPO on a task (progress line, CSV log, checkpoints, resume).
+//! - `marc train`: multi-agent PPO on a task (progress line, CSV log, checkpoints, resume,
+//!   Ctrl-C, learning curves); `marc curves`: the learning-curve PNG of an existing log.
 //! - `marc eval`: the controller in the loop against the harness: the paper's Table 3.
 
 use std::path::PathBuf;
@@ -50,6 +51,8 @@ enum Command {
     Inspect(commands::export::InspectArgs),
     /// Train a task's policies with multi-agent PPO.
     Train(commands::train::TrainArgs),
+    /// Draw a training log's learning curves (per agent) to a PNG.
+    Curves(commands::train::CurvesArgs),
     /// Evaluate bundles with the controller in the loop (the paper's Table 3).
     Eval(commands::eval::EvalArgs),
 }
@@ -65,6 +68,7 @@ fn main() -> ExitCode {
         Command::Export(args) => commands::export::export(&args),
         Command::Inspect(args) => commands::export::inspect(&args),
         Command::Train(args) => commands::train::run(&args),
+        Command::Curves(args) => commands::train::curves(&args),
         Command::Eval(args) => commands::eval::run(&args),
     };
     match result {

@@ -1,8 +1,10 @@
-//! `marc train`: multi-agent PPO on a task, with a progress line, a CSV log, checkpoints and
-//! resume.
+//! `marc train`: multi-agent PPO on a task, with a progress line, a CSV log, checkpoints,
+//! resume, and a checkpoint on Ctrl-C.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use clap::Args;
@@ -39,6 +41,38 @@ fn save(path: &Path, ckpt: &Checkpoint) -> Result<(), String> {
     let tmp = path.with_extension("json.tmp");
     std::fs::write(&tmp, json).map_err(|e| format!("{}: {e}", tmp.display()))?;
     std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// `marc curves`.
+#[derive(Debug, Args)]
+pub struct CurvesArgs {
+    /// Task the log is of (names the agents).
+    #[arg(long)]
+    task: String,
+    /// The training log (`log.csv` of `marc train`).
+    #[arg(long)]
+    log: PathBuf,
+    /// PNG to write (default: learning_curves.png next to the log).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// Draws the learning curves of a log.
+pub fn curves(args: &CurvesArgs) -> Result<(), String> {
+    let task = TaskId::from_name(&args.task).ok_or_else(|| format!("unknown task {:?}", args.task))?;
+    let png = args.out.clone().unwrap_or_else(|| args.log.with_file_name("learning_curves.png"));
+    write_curves(task, &args.log, &png)?;
+    println!("learning curves of {}: {}", args.log.display(), png.display());
+    Ok(())
+}
+
+/// Draws the training log `log_path` into the PNG `png`.
+fn write_curves(task: TaskId, log_path: &Path, png: &Path) -> Result<PathBuf, String> {
+    let text = std::fs::read_to_string(log_path).map_err(|e| format!("{}: {e}", log_path.display()))?;
+    let image = marc_sim::train::curves::learning_curves(&text, task.agents())
+        .map_err(|e| format!("{}: {e}", log_path.display()))?;
+    marc_sim::render::write_png(&image, png).map_err(|e| format!("{}: {e}", png.display()))?;
+    Ok(png.to_path_buf())
 }
 
 fn csv_line(t: &Trainer, s: &UpdateStats) -> String {
@@ -110,9 +144,30 @@ pub fn run(args: &TrainArgs) -> Result<(), String> {
         config.threads,
         out.display()
     );
+    // Ctrl-C: finish the update under way, save a checkpoint, stop.
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = Arc::clone(&interrupted);
+        ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+            .map_err(|e| format!("could not install the Ctrl-C handler: {e}"))?;
+    }
     let started = Instant::now();
     let steps_at_start = trainer.env_steps();
     while !trainer.finished() {
+        if interrupted.load(Ordering::SeqCst) {
+            save(&ckpt_path, &trainer.checkpoint())?;
+            log.flush().map_err(|e| e.to_string())?;
+            let png = write_curves(task, &log_path, &out.join("learning_curves.png"))?;
+            println!(
+                "\ninterrupted after update {} ({} steps): checkpoint {}, curves {}; continue with --resume {}",
+                trainer.updates(),
+                trainer.env_steps(),
+                ckpt_path.display(),
+                png.display(),
+                ckpt_path.display()
+            );
+            return Ok(());
+        }
         let t0 = Instant::now();
         let stats = trainer.update();
         trainer.add_wall_time(t0.elapsed().as_secs_f64());
@@ -137,13 +192,16 @@ pub fn run(args: &TrainArgs) -> Result<(), String> {
         }
     }
     save(&ckpt_path, &trainer.checkpoint())?;
+    log.flush().map_err(|e| e.to_string())?;
+    let png = write_curves(task, &log_path, &out.join("learning_curves.png"))?;
     println!(
-        "\ndone: {} steps in {:.1} s of training ({:.1} s this run); checkpoint {}, log {}",
+        "\ndone: {} steps in {:.1} s of training ({:.1} s this run); checkpoint {}, log {}, curves {}",
         trainer.env_steps(),
         trainer.wall_s(),
         started.elapsed().as_secs_f64(),
         ckpt_path.display(),
-        log_path.display()
+        log_path.display(),
+        png.display()
     );
     Ok(())
 }

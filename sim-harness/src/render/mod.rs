@@ -15,6 +15,7 @@
 //! Rendering is deterministic (plain `f64` arithmetic, one thread, no clock) and never panics:
 //! items with non-finite or absurd poses or sizes are skipped, sizes and scales are clamped.
 
+pub mod curves;
 mod font;
 mod png;
 mod raster;

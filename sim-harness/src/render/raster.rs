@@ -639,7 +639,7 @@ fn draw_outline(image: &mut Image, cam: &Camera, placed: &Placed, color: Rgb) {
 }
 
 /// Fills the `w` × `h` rectangle at (`x`, `y`), clipped to the image.
-fn fill_rect(image: &mut Image, x: i64, y: i64, w: i64, h: i64, color: Rgb) {
+pub(crate) fn fill_rect(image: &mut Image, x: i64, y: i64, w: i64, h: i64, color: Rgb) {
     let (x0, y0) = (x.max(0), y.max(0));
     let x1 = x.saturating_add(w).min(i64::from(image.width));
     let y1 = y.saturating_add(h).min(i64::from(image.height));
@@ -652,7 +652,7 @@ fn fill_rect(image: &mut Image, x: i64, y: i64, w: i64, h: i64, color: Rgb) {
 
 /// A line `thickness` px wide between two continuous pixel positions, clipped to the image
 /// first (Liang-Barsky) so a line to a far point costs no more than one across the view.
-fn draw_line(image: &mut Image, a: (f64, f64), b: (f64, f64), thickness: i64, color: Rgb) {
+pub(crate) fn draw_line(image: &mut Image, a: (f64, f64), b: (f64, f64), thickness: i64, color: Rgb) {
     let pad = thickness as f64;
     let (xmin, ymin) = (-pad, -pad);
     let (xmax, ymax) = (f64::from(image.width) + pad, f64::from(image.height) + pad);
@@ -788,14 +788,14 @@ fn draw_scale_bar(image: &mut Image, cam: &Camera, margin: f64, ink: Rgb) {
 }
 
 /// Width of `text` drawn at `scale`, px.
-fn text_width(text: &str, scale: u32) -> i64 {
+pub(crate) fn text_width(text: &str, scale: u32) -> i64 {
     let n = text.chars().count() as i64;
     (n * i64::from(ADVANCE) - 1).max(0) * i64::from(scale)
 }
 
 /// Draws `text` with its top-left corner at (`x`, `y`), each font pixel `scale` px square.
 /// Stops at the right edge, so a very long title costs no more than a full line.
-fn draw_text(image: &mut Image, x: i64, y: i64, text: &str, scale: u32, color: Rgb) {
+pub(crate) fn draw_text(image: &mut Image, x: i64, y: i64, text: &str, scale: u32, color: Rgb) {
     let s = i64::from(scale.max(1));
     let mut pen = x;
     for c in text.chars() {

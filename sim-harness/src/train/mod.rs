@@ -12,10 +12,12 @@
 //! - [`config`]: the per-task TOML configuration.
 //! - [`trainer`]: rollouts from the vectorised environments and updates.
 //! - [`checkpoint`]: what is saved and exported.
+//! - [`curves`]: learning curves from a training log, as a PNG.
 
 pub mod adam;
 pub mod checkpoint;
 pub mod config;
+pub mod curves;
 pub mod net;
 pub mod ppo;
 pub mod trainer;
