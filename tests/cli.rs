@@ -90,3 +90,36 @@ fn expert_prints_its_table() {
     assert!(ok, "{stderr}");
     assert!(stdout.contains("| bolt-pick-place | 100% |"), "{stdout}");
 }
+
+#[test]
+fn eval_renders_pictures_of_the_first_episode() {
+    let dir = std::env::temp_dir().join(format!("marc-cli-eval-render-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().expect("utf-8 path");
+    let args = [
+        "eval",
+        "--task",
+        "bolt-pick-place",
+        "--episodes",
+        "1",
+        "--mode",
+        "kinematic",
+        "--render",
+        d,
+        "--render-every",
+        "2",
+    ];
+    let (ok, out, err) = marc(&args);
+    assert!(ok, "{err}");
+    let pictures: Vec<_> = std::fs::read_dir(&dir).expect("render folder").flatten().collect();
+    assert!(!pictures.is_empty(), "{out}");
+    assert!(
+        out.contains(&format!("wrote {} pictures of bolt-pick-place, seed 1000000", pictures.len())),
+        "{out}"
+    );
+    for p in &pictures {
+        let bytes = std::fs::read(p.path()).expect("picture");
+        assert_eq!(bytes.get(..4), Some(&b"\x89PNG"[..]), "{:?}", p.path());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -112,7 +112,19 @@ pub fn run_episode(
     controller: &mut Controller<'_>,
     max_s: f64,
 ) -> (EpisodeOutcome, ControllerStats) {
+    run_episode_observed(world, controller, max_s, |_, _| {})
+}
+
+/// [`run_episode`], showing `observe` the world before the first cycle (cycle 0) and after
+/// each one (its number, from 1), and once more at the end (pictures of an episode).
+pub fn run_episode_observed(
+    world: &mut World,
+    controller: &mut Controller<'_>,
+    max_s: f64,
+    mut observe: impl FnMut(&World, u32),
+) -> (EpisodeOutcome, ControllerStats) {
     controller.reset();
+    observe(world, 0);
     let mut monitor = Monitor::new(world);
     let mut stats = ControllerStats::default();
     let periods = (max_s / CONTROL_DT_S).ceil() as u32;
@@ -130,6 +142,7 @@ pub fn run_episode(
         world.set_command(world_command(&command));
         world.advance(CONTROL_DT_S);
         monitor.observe(world);
+        observe(world, k + 1);
         if monitor.finished(world) {
             break;
         }

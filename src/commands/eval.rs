@@ -7,7 +7,9 @@ use clap::Args;
 use marc_controller::Controller;
 use marc_controller::task::TaskId;
 use marc_sim::env::TaskEnv;
-use marc_sim::eval::{ControllerStats, run_episode};
+use marc_sim::eval::{ControllerStats, run_episode_observed};
+use marc_sim::picture::world_drawing;
+use marc_sim::render::{RenderOptions, render, write_png};
 use marc_sim::world::Fidelity;
 
 /// `marc eval`.
@@ -34,6 +36,13 @@ pub struct EvalArgs {
     /// Simulated time limit per episode, s.
     #[arg(long, default_value_t = 10.0)]
     max_time: f64,
+    /// Write pictures (top and side view, PNG) of each task's first episode into this folder,
+    /// one every --render-every seconds of simulated time, like the paper's Fig. 5-8.
+    #[arg(long)]
+    render: Option<PathBuf>,
+    /// Simulated time between two pictures of --render, s.
+    #[arg(long, default_value_t = 0.5)]
+    render_every: f64,
     /// Write the table as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -89,9 +98,35 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         let mut totals = ControllerStats::default();
         let (mut picked, mut placed, mut success) = ([0u64; 2], [0u64; 2], [0u64; 2]);
         let (mut selfc, mut objc) = (0u64, 0u64);
+        let every = (args.render_every / marc_sim::world::CONTROL_DT_S).round().max(1.0) as u32;
+        if let Some(dir) = &args.render {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
         for k in 0..args.episodes {
-            env.reset(args.seed + k);
-            let (o, s) = run_episode(env.world_mut(), &mut controller, args.max_time);
+            let seed = args.seed + k;
+            env.reset(seed);
+            let (mut pictures, mut failed) = (0u32, None::<String>);
+            let picture = |world: &marc_sim::world::World, cycle: u32| {
+                let Some(dir) = args.render.as_ref().filter(|_| k == 0) else { return };
+                if !cycle.is_multiple_of(every) || failed.is_some() {
+                    return;
+                }
+                let title =
+                    format!("{task}, seed {seed}, t = {:.1} s ({}, controller)", world.time_s(), args.mode);
+                let image = render(&world_drawing(world, &title), &RenderOptions::default());
+                let path = dir.join(format!("{task}-seed{seed}-{cycle:05}.png"));
+                match write_png(&image, &path) {
+                    Ok(()) => pictures += 1,
+                    Err(e) => failed = Some(format!("{}: {e}", path.display())),
+                }
+            };
+            let (o, s) = run_episode_observed(env.world_mut(), &mut controller, args.max_time, picture);
+            if let Some(e) = failed {
+                return Err(e);
+            }
+            if let (Some(dir), 0) = (&args.render, k) {
+                println!("wrote {pictures} pictures of {task}, seed {seed}, to {}", dir.display());
+            }
             totals.merge(&s);
             for a in 0..2 {
                 picked[a] += u64::from(o.picked[a]);
