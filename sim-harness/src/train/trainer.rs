@@ -135,6 +135,11 @@ pub struct UpdateStats {
     pub place_rate: [f32; 2],
     /// Mean policy loss, value loss and entropy over the update's mini-batches (first agent).
     pub losses: [f32; 3],
+    /// Wall time of the rollout (environment steps and policy samples), s. Measured only: no
+    /// result depends on it.
+    pub rollout_s: f64,
+    /// Wall time of the PPO update (GAE, epochs of mini-batch gradients, Adam), s.
+    pub learn_s: f64,
 }
 
 /// A PPO run.
@@ -379,7 +384,10 @@ impl Trainer {
 
     /// One update: a rollout, then PPO. Returns the rollout's statistics.
     pub fn update(&mut self) -> UpdateStats {
+        let t0 = std::time::Instant::now();
         let (rollout, mut stats) = self.collect();
+        stats.rollout_s = t0.elapsed().as_secs_f64();
+        let t1 = std::time::Instant::now();
         let n_env = self.config.envs;
         let t_len = self.config.rollout_len();
         let c = self.config.clone();
@@ -428,6 +436,7 @@ impl Trainer {
             l.freeze_normalisation();
         }
         self.updates += 1;
+        stats.learn_s = t1.elapsed().as_secs_f64();
         stats
     }
 
