@@ -151,13 +151,17 @@ pub fn run(args: &TrainArgs) -> Result<(), String> {
         ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
             .map_err(|e| format!("could not install the Ctrl-C handler: {e}"))?;
     }
+    // The end of a run, finished or interrupted: checkpoint, log on disk, learning curves.
+    let wrap_up = |trainer: &Trainer, log: &mut std::fs::File| -> Result<PathBuf, String> {
+        save(&ckpt_path, &trainer.checkpoint())?;
+        log.flush().map_err(|e| e.to_string())?;
+        write_curves(task, &log_path, &out.join("learning_curves.png"))
+    };
     let started = Instant::now();
     let steps_at_start = trainer.env_steps();
     while !trainer.finished() {
         if interrupted.load(Ordering::SeqCst) {
-            save(&ckpt_path, &trainer.checkpoint())?;
-            log.flush().map_err(|e| e.to_string())?;
-            let png = write_curves(task, &log_path, &out.join("learning_curves.png"))?;
+            let png = wrap_up(&trainer, &mut log)?;
             println!(
                 "\ninterrupted after update {} ({} steps): checkpoint {}, curves {}; continue with --resume {}",
                 trainer.updates(),
@@ -191,9 +195,7 @@ pub fn run(args: &TrainArgs) -> Result<(), String> {
             save(&ckpt_path, &trainer.checkpoint())?;
         }
     }
-    save(&ckpt_path, &trainer.checkpoint())?;
-    log.flush().map_err(|e| e.to_string())?;
-    let png = write_curves(task, &log_path, &out.join("learning_curves.png"))?;
+    let png = wrap_up(&trainer, &mut log)?;
     println!(
         "\ndone: {} steps in {:.1} s of training ({:.1} s this run); checkpoint {}, log {}, curves {}",
         trainer.env_steps(),

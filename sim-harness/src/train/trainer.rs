@@ -120,8 +120,8 @@ pub fn action_scale(role: AgentRole) -> Vec<f32> {
     }
 }
 
-/// Per-update statistics.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Per-update statistics (no `PartialEq`: two runs' timings never agree).
+#[derive(Clone, Debug, Default)]
 pub struct UpdateStats {
     /// Environment steps so far.
     pub env_steps: u64,
