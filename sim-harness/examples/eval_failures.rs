@@ -27,7 +27,13 @@ fn main() {
                         .target_position(i)
                         .map(|t| (o.translation.vector - t.coords).norm())
                         .unwrap_or(-1.0);
-                    format!("obj{i} off {:.3} m tilt {:.2}", t, o.rotation.matrix()[(2, 2)].acos())
+                    let m = o.rotation.matrix();
+                    format!(
+                        "obj{i} off {:.3} m tilt {:.2} yaw {:.2}",
+                        t,
+                        m[(2, 2)].acos(),
+                        m[(1, 0)].atan2(m[(0, 0)])
+                    )
                 })
                 .collect();
             println!(

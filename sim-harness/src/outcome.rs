@@ -4,7 +4,8 @@
 //! - **Picked** (tasks 1-3): the arm held its object (task 3's right arm: it took the bolt
 //!   from the left gripper).
 //! - **Placed**: the object rests, let go, upright (tilt < 0.2 rad, either way up), within
-//!   [`PLACE_TOLERANCE_M`] of its target (the plate also within 0.15 rad of its yaw). Task 3's
+//!   [`PLACE_TOLERANCE_M`] of its target (the plate also within 0.15 rad of its yaw; task 2's
+//!   bolt only while the plate is placed, since its target is the plate's hole). Task 3's
 //!   left arm "places" by handing over: the right gripper holds the bolt and the left has let
 //!   go.
 //! - **Success** (task 4, per arm): both grippers hold the box and it is 5 cm above where it
@@ -125,7 +126,14 @@ impl Monitor {
                     if world.held_by(arm) == Some(i) {
                         out.picked[arm] = true;
                     }
-                    out.placed[arm] = out.picked[arm] && Self::at_target(world, i, arm);
+                    // Task 2's bolt goes into the plate's hole: at its target without the
+                    // plate there it is not installed (the controller's phase machine lets the
+                    // right arm set it down first; measured, a policy's bolt "placed" in 23 of
+                    // 30 dynamic episodes with no plate placed).
+                    let plate_there = task != TaskId::BeamPlate
+                        || arm == 0
+                        || slot_object(world, 0).is_some_and(|p| Self::at_target(world, p, 0));
+                    out.placed[arm] = out.picked[arm] && plate_there && Self::at_target(world, i, arm);
                 }
             }
             TaskId::BoltHandover => {

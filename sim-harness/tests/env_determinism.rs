@@ -191,3 +191,104 @@ fn instant_grants_reward_the_pick_once() {
     let again = env.step(&[&[0.0; 7], &[0.0; 7]]);
     assert!(again.rewards[0] < 0.5, "the pick is rewarded once: {:?}", again.rewards);
 }
+
+#[test]
+fn beam_plate_pays_nothing_for_hovering_before_the_pick() {
+    // Task 2's alignment term is a penalty (cos − 1): the right gripper pointing straight down
+    // 0.12 m above the bolt (aligned, just out of the grant) earns no positive step reward.
+    // With the paper's +0.1 bonus this step paid −0.2 · 0.12 + 0.1 = +0.076.
+    let mut env = TaskEnv::shipped(TaskId::BeamPlate, Fidelity::Kinematic).unwrap();
+    env.reset(3);
+    let bolt = env.world().objects()[1].pose.translation.vector;
+    let goal = marc_ik::Pose::from_parts(
+        nalgebra::Translation3::from(bolt + nalgebra::Vector3::new(0.0, 0.0, 0.12)),
+        marc_sim::expert::down(0.0),
+    );
+    let q = env.world().geometry().arms()[1]
+        .solve_nearest(&goal, marc_ik::ToolFrame::Fingertips, &env.world().robot().arm_q[1])
+        .expect("ik")
+        .q;
+    let mut cmd = env.hold_command();
+    cmd.arm_q_target[1] = q;
+    env.world_mut().set_command(cmd);
+    env.world_mut().advance(3.0);
+    let out = env.step(&[&[0.0; 7], &[0.0; 7]]);
+    assert!(!out.info.picked[1], "{:?}", out.info);
+    assert!(out.rewards[1] <= 0.0 && out.rewards[1] > -0.05, "{:?}", out.rewards);
+    // Task 1 keeps the paper's bonus.
+    let mut env = TaskEnv::shipped(TaskId::BoltPickPlace, Fidelity::Kinematic).unwrap();
+    env.reset(3);
+    let bolt = env.world().objects()[1].pose.translation.vector;
+    let goal = marc_ik::Pose::from_parts(
+        nalgebra::Translation3::from(bolt + nalgebra::Vector3::new(0.0, 0.0, 0.12)),
+        marc_sim::expert::down(0.0),
+    );
+    let q = env.world().geometry().arms()[1]
+        .solve_nearest(&goal, marc_ik::ToolFrame::Fingertips, &env.world().robot().arm_q[1])
+        .expect("ik")
+        .q;
+    let mut cmd = env.hold_command();
+    cmd.arm_q_target[1] = q;
+    env.world_mut().set_command(cmd);
+    env.world_mut().advance(3.0);
+    let out = env.step(&[&[0.0; 7], &[0.0; 7]]);
+    assert!(!out.info.picked[1] && out.rewards[1] > 0.0, "{:?} {:?}", out.info, out.rewards);
+}
+
+#[test]
+fn beam_plate_steps_without_a_grant_never_pay() {
+    // Every term of task 2's reward but the grants is a penalty, whatever the arms do.
+    let mut env = TaskEnv::shipped(TaskId::BeamPlate, Fidelity::Kinematic).unwrap();
+    let mut rng = marc_sim::rng::Rng::new(7);
+    for seed in 0..4 {
+        env.reset(seed);
+        let mut before = *env.info();
+        loop {
+            let a: Vec<Vec<f32>> =
+                (0..2).map(|_| (0..7).map(|_| rng.uniform(-0.15, 0.15) as f32).collect()).collect();
+            let out = env.step(&[&a[0], &a[1]]);
+            for arm in 0..2 {
+                let granted =
+                    out.info.picked[arm] != before.picked[arm] || out.info.placed[arm] != before.placed[arm];
+                assert!(granted || out.rewards[arm] <= 0.0, "seed {seed} arm {arm}: {:?}", out.rewards);
+            }
+            before = out.info;
+            if out.episode_done {
+                break;
+            }
+        }
+    }
+}
+
+#[test]
+fn beam_plate_bolt_counts_as_placed_only_with_the_plate_there() {
+    use marc_sim::outcome::Monitor;
+    use marc_sim::scene::pose_xyz_yaw;
+    let mut env = TaskEnv::shipped(TaskId::BeamPlate, Fidelity::Kinematic).unwrap();
+    env.reset(2);
+    let w = env.world_mut();
+    let slot =
+        |w: &marc_sim::world::World, s: usize| w.scene().objects.iter().position(|o| o.slot == s).unwrap();
+    let (plate, bolt) = (slot(w, 0), slot(w, 1));
+    let target = |w: &marc_sim::world::World, s: usize| {
+        let p = w.target_position(s).unwrap();
+        pose_xyz_yaw(p.coords.into(), w.scene().target_in_slot(s).unwrap().yaw)
+    };
+    let mut monitor = Monitor::new(w);
+    // The right arm holds the bolt, then it stands at its hole with no plate on the beam.
+    w.attach(1, bolt);
+    monitor.observe(w);
+    let t1 = target(w, 1);
+    w.grant_place(bolt, t1);
+    monitor.observe(w);
+    let o = monitor.outcome(w);
+    assert!(o.picked[1] && !o.placed[1], "{o:?}");
+    // The plate arrives (held, then at its place): now the bolt is installed too.
+    w.attach(0, plate);
+    monitor.observe(w);
+    let t0 = target(w, 0);
+    w.grant_place(plate, t0);
+    monitor.observe(w);
+    let o = monitor.outcome(w);
+    assert!(o.placed[0] && o.placed[1], "{o:?}");
+}

@@ -486,6 +486,13 @@ impl TaskEnv {
                 let goal = if handover { self.grasp_point(arm, object) } else { obj };
                 t.d_object = (tips[arm] - goal).norm();
                 t.alignment = unit(goal - tips[arm]).dot(&unit(tips[arm] - palms[arm]));
+                if self.task == TaskId::BeamPlate {
+                    // Task 2 pays the alignment as a penalty, cos − 1 (see `rewards`): as a
+                    // bonus it paid more for hovering aligned just out of the grant than for
+                    // doing the task (measured, `examples/beam_plate_probe.rs`: returns 1.01 /
+                    // 1.72 hovering against 0.42 / −0.27 for the whole task).
+                    t.alignment -= 1.0;
+                }
             } else {
                 t.d_target = if handover && arm == 0 {
                     (tips[0] - tips[1]).norm()

@@ -11,6 +11,16 @@
 //!   to the object's grasp point before the pick, |z_tip − z_object| (m).
 //! - Task 2 prints `− φ6 v_o` with φ6 = −0.1, which would reward orientation error; we use the
 //!   penalty −0.1 v_o, with v_o the plate's rotation angle from its target orientation (rad).
+//! - Task 2's `v_og · v_gb` enters as `cos − 1` (0 when aligned, down to −2), so that every
+//!   term but the grants is a penalty. As the paper's bonus (+0.1 per aligned step) it made
+//!   hovering aligned just outside the 0.10 m grant the best thing to do: the arm's part ends
+//!   at its placement (no more rewards), the bolt cannot be placed before the plate, and
+//!   carrying costs `d_T`. Measured with `examples/beam_plate_probe.rs` (20 seeds, 30 steps):
+//!   a scripted agent that hovers 0.12 m above the grasp points scored 1.01 / 1.72 (left /
+//!   right), one that does the whole task 0.42 / −0.27, and PPO found the hover (left
+//!   pick-up 0-4 %, returns 0.96 / 1.49 after 1.8 M steps). The shift is a constant −0.1 per
+//!   step before the pick, so it also pays for picking early. Task 1 keeps the bonus (its
+//!   shipped policy was trained with it).
 //! - Task 3's `v_gl · v_gr` uses the left gripper's approach axis (palm→tip) and the right
 //!   gripper's reversed axis (tip→palm): grippers that face each other for the hand-over score
 //!   +1, which is what +φ6 is meant to reward. It counts only during the hand-over's approach
