@@ -10,7 +10,8 @@
 use marc_controller::safety::geometry::{
     Capsule, Cuboid, HalfSpace, MAX_COORDINATE, Proximity, SegmentClosest, Shape, Sphere, bounding_sphere,
     capsule_capsule, capsule_cuboid, capsule_halfspace, capsule_sphere, closest_point_segment,
-    closest_points_segments, cuboid_halfspace, proximity, sphere_cuboid, sphere_halfspace, sphere_sphere,
+    closest_points_segments, cuboid_halfspace, proximity, proximity_within, sphere_cuboid, sphere_halfspace,
+    sphere_sphere,
 };
 use marc_ik::Pose;
 use marc_ik::pose::{pose, rot_x, rot_y, rot_z};
@@ -713,6 +714,46 @@ fn random_shape(rng: &mut Rng) -> Shape<f64> {
         2 => Shape::Cuboid(random_cuboid(rng)),
         _ => Shape::HalfSpace(HalfSpace { normal: rng.dir(), offset: rng.range(-1.5, -0.5) }),
     }
+}
+
+/// `proximity_within(a, b, limit)` is `proximity(a, b)` kept when `distance < limit`, bit for
+/// bit, for every pair kind, limits far from and within a few ulps of the distance, and boxes
+/// against capsules near and along their faces (the case its face test prunes).
+#[test]
+fn proximity_within_is_proximity_below_the_limit() {
+    let mut rng = Rng(0x5EED_0777);
+    let (mut kept, mut refused, mut near_limit) = (0usize, 0usize, 0usize);
+    for i in 0..cases(40_000) {
+        let (a, b) = if i % 4 == 0 {
+            let c = random_cuboid(&mut rng);
+            let cap = Shape::Capsule(capsule_near_box(&mut rng, &c));
+            if i % 8 == 0 { (cap, Shape::Cuboid(c)) } else { (Shape::Cuboid(c), cap) }
+        } else {
+            (random_shape(&mut rng), random_shape(&mut rng))
+        };
+        let exact = proximity(&a, &b);
+        let limit = match (exact, rng.below(3)) {
+            // At the distance itself, or one ulp either side.
+            (Some(p), 0) if p.distance.is_finite() => {
+                near_limit += 1;
+                let d = p.distance.max(1e-3);
+                [d, d.next_up(), d.next_down()][rng.below(3) as usize]
+            }
+            _ => rng.range(0.001, 0.6),
+        };
+        let expected = exact.filter(|p| p.distance < limit);
+        let got = proximity_within(&a, &b, limit);
+        let bits = |p: &Option<Proximity<f64>>| {
+            p.map(|p| {
+                [p.distance, p.point_a.x, p.point_a.y, p.point_a.z, p.point_b.x, p.point_b.y, p.point_b.z]
+                    .map(f64::to_bits)
+            })
+        };
+        assert_eq!(bits(&got), bits(&expected), "limit {limit}: {a:?} vs {b:?}");
+        if got.is_some() { kept += 1 } else { refused += 1 }
+    }
+    println!("proximity_within: {kept} kept, {refused} refused, {near_limit} limits at the distance");
+    assert!(kept > 1000 && refused > 1000, "both outcomes exercised: {kept} / {refused}");
 }
 
 fn shape_kind(s: &Shape<f64>) -> usize {

@@ -13,28 +13,28 @@ pub type Pose<T> = IsometryMatrix3<T>;
 
 /// Rotation about the z axis by `a` rad.
 pub fn rot_z<T: Real>(a: T) -> Matrix3<T> {
-    let (s, c) = (real::sin(a), real::cos(a));
+    let (s, c) = real::sin_cos(a);
     let (o, l) = (T::zero(), T::one());
     Matrix3::new(c, -s, o, s, c, o, o, o, l)
 }
 
 /// Rotation about the y axis by `a` rad.
 pub fn rot_y<T: Real>(a: T) -> Matrix3<T> {
-    let (s, c) = (real::sin(a), real::cos(a));
+    let (s, c) = real::sin_cos(a);
     let (o, l) = (T::zero(), T::one());
     Matrix3::new(c, o, s, o, l, o, -s, o, c)
 }
 
 /// Rotation about the x axis by `a` rad.
 pub fn rot_x<T: Real>(a: T) -> Matrix3<T> {
-    let (s, c) = (real::sin(a), real::cos(a));
+    let (s, c) = real::sin_cos(a);
     let (o, l) = (T::zero(), T::one());
     Matrix3::new(l, o, o, o, c, -s, o, s, c)
 }
 
 /// Rotation about the unit axis `k` by `a` rad (Rodrigues' formula).
 pub fn rot_axis<T: Real>(k: &Vector3<T>, a: T) -> Matrix3<T> {
-    let (s, c) = (real::sin(a), real::cos(a));
+    let (s, c) = real::sin_cos(a);
     let v = T::one() - c;
     let (x, y, z) = (k.x, k.y, k.z);
     Matrix3::new(

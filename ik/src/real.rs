@@ -39,10 +39,14 @@ pub trait Real: RealField + Copy + sealed::Sealed {
     fn libm_sqrt(self) -> Self;
     #[doc(hidden)]
     fn libm_hypot(self, y: Self) -> Self;
+    #[doc(hidden)]
+    fn libm_fabs(self) -> Self;
+    #[doc(hidden)]
+    fn libm_sincos(self) -> (Self, Self);
 }
 
 macro_rules! impl_real {
-    ($t:ty, $eps:expr, $sin:path, $cos:path, $atan2:path, $acos:path, $asin:path, $sqrt:path, $hypot:path) => {
+    ($t:ty, $eps:expr, $sin:path, $cos:path, $atan2:path, $acos:path, $asin:path, $sqrt:path, $hypot:path, $fabs:path, $sincos:path) => {
         impl Real for $t {
             #[inline]
             fn of(x: f64) -> Self {
@@ -81,6 +85,14 @@ macro_rules! impl_real {
             fn libm_hypot(self, y: Self) -> Self {
                 $hypot(self, y)
             }
+            #[inline]
+            fn libm_fabs(self) -> Self {
+                $fabs(self)
+            }
+            #[inline]
+            fn libm_sincos(self) -> (Self, Self) {
+                $sincos(self)
+            }
         }
     };
 }
@@ -94,7 +106,9 @@ impl_real!(
     libm::acosf,
     libm::asinf,
     libm::sqrtf,
-    libm::hypotf
+    libm::hypotf,
+    libm::fabsf,
+    libm::sincosf
 );
 impl_real!(
     f64,
@@ -105,13 +119,21 @@ impl_real!(
     libm::acos,
     libm::asin,
     libm::sqrt,
-    libm::hypot
+    libm::hypot,
+    libm::fabs,
+    libm::sincos
 );
 
 /// Sine (libm).
 #[inline]
 pub fn sin<T: Real>(x: T) -> T {
     x.libm_sin()
+}
+/// Sine and cosine at once (libm `sincos`: one argument reduction for both). The same bits
+/// as [`sin`] and [`cos`] (the same kernels after the same reduction; tested below).
+#[inline]
+pub fn sin_cos<T: Real>(x: T) -> (T, T) {
+    x.libm_sincos()
 }
 /// Cosine (libm).
 #[inline]
@@ -149,6 +171,13 @@ pub fn hypot<T: Real>(x: T, y: T) -> T {
 pub fn abs<T: Real>(x: T) -> T {
     if x < T::zero() { -x } else { x }
 }
+/// Absolute value by clearing the sign bit (libm `fabs`): `+0` for `-0`, NaN stays NaN, and
+/// no branch, so loops over it vectorise (the comparison in [`abs`] can compile to a
+/// data-dependent jump, mispredicted about half the time on signed data).
+#[inline]
+pub fn fabs<T: Real>(x: T) -> T {
+    x.libm_fabs()
+}
 /// `x` limited to `[lo, hi]`; NaN stays NaN.
 #[inline]
 pub fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
@@ -182,4 +211,37 @@ pub fn wrap_angle<T: Real>(a: T) -> T {
 #[inline]
 pub fn is_finite<T: Real>(x: T) -> bool {
     x.to_f64().is_finite()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `sin_cos` gives exactly `(sin, cos)`, in f64 and f32, over joint angles, large
+    /// arguments (several reduction branches) and the special values.
+    #[test]
+    fn sin_cos_has_the_bits_of_sin_and_cos() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let specials = [0.0, -0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1e-310, 1e300];
+        for k in 0..200_000 {
+            let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            let x = match k % 4 {
+                0 => (u - 0.5) * 7.0,
+                1 => (u - 0.5) * 2e3,
+                2 => (u - 0.5) * 1e9,
+                _ => specials[k % specials.len()],
+            };
+            let (s, c) = sin_cos(x);
+            assert_eq!((s.to_bits(), c.to_bits()), (sin(x).to_bits(), cos(x).to_bits()), "f64 at {x:e}");
+            let xf = x as f32;
+            let (s, c) = sin_cos(xf);
+            assert_eq!((s.to_bits(), c.to_bits()), (sin(xf).to_bits(), cos(xf).to_bits()), "f32 at {xf:e}");
+        }
+    }
 }

@@ -376,7 +376,7 @@ impl<'m, T: Real> SwivelSolver<'m, T> {
         }
         let arm = self.arm;
         let t = self.terms(branch);
-        let (s, c) = (real::sin(psi), real::cos(psi));
+        let (s, c) = real::sin_cos(psi);
         let r03 = t.as_ * s + t.bs * c + t.cs;
         let r47 = t.aw * s + t.bw * c + t.cw;
         let sigma_s = branch.shoulder::<T>() * arm.sign[1];
@@ -516,7 +516,7 @@ impl<'m, T: Real> SwivelSolver<'m, T> {
                 continue;
             }
             let mid = (p0 + p1) * half;
-            let (sm, cm) = (real::sin(mid), real::cos(mid));
+            let (sm, cm) = real::sin_cos(mid);
             let (theta_pos, theta_neg) = match f {
                 JointFunction::Tan { .. } => {
                     let th = real::atan2(eval(&value[0], sm, cm), eval(&value[1], sm, cm));

@@ -30,7 +30,9 @@ use marc_ik::{ARM_DOF, ArmModel, Link, LinkFrames, Real};
 use super::collision_model::{
     ARM_BODIES, CollisionModelSpec, GRIPPER_BODY, STATIC_BODIES, StaticBodySpec, StaticOwner,
 };
-use super::geometry::{Capsule, Cuboid, Shape, Sphere, bounding_sphere, proximity};
+use super::geometry::{
+    Capsule, Cuboid, Shape, Sphere, bounding_sphere, closest_point_segment, proximity_within,
+};
 use super::qp::{ConstraintId, QpProblem, QpSettings, QpSolver, QpStatus};
 
 /// Number of arms.
@@ -251,8 +253,8 @@ pub struct FilterReport<T> {
     pub pairs_in_qp: u8,
     /// More pairs were closer than the activation distance than fit; the farthest were left out.
     pub pairs_truncated: bool,
-    /// Smallest signed distance over all checked pairs, m (+∞ when none was within the
-    /// activation distance).
+    /// Smallest signed distance over the pairs within their activation distance (those the QP
+    /// considered, including any truncated away), m; +∞ when there was none.
     pub smallest_distance: T,
     /// The command differs from the proposal.
     pub intervened: bool,
@@ -322,10 +324,15 @@ pub struct SafetyFilter<T: Real> {
     /// QP row r is the barrier of pair `row_pair[r]` (rows implied by the bounds are left out).
     row_pair: [u8; MAX_PAIRS],
     /// Last cycle's active barrier pairs, to warm-start the next solve.
-    warm_pairs: [Option<(Body, Body)>; MAX_VARS],
+    warm_pairs: [(Body, Body); MAX_VARS],
+    /// How many of `warm_pairs` are set (a prefix).
+    warm_pair_count: usize,
     warm_bounds: [ConstraintId; MAX_VARS],
     warm_bound_count: usize,
 }
+
+/// Filler of the unused `warm_pairs` slots (never read: `warm_pair_count` bounds the reads).
+const NO_WARM_PAIR: (Body, Body) = (Body::Static(0), Body::Static(0));
 
 fn vec3<T: Real>(v: [f64; 3]) -> Vector3<T> {
     Vector3::new(T::of(v[0]), T::of(v[1]), T::of(v[2]))
@@ -386,7 +393,8 @@ impl<T: Real> SafetyFilter<T> {
             pairs: [None; MAX_PAIRS],
             pair_count: 0,
             row_pair: [0; MAX_PAIRS],
-            warm_pairs: [None; MAX_VARS],
+            warm_pairs: [NO_WARM_PAIR; MAX_VARS],
+            warm_pair_count: 0,
             warm_bounds: [0; MAX_VARS],
             warm_bound_count: 0,
         }
@@ -411,7 +419,7 @@ impl<T: Real> SafetyFilter<T> {
 
     /// Forgets the warm start (e.g. after a fault or a reset).
     pub fn reset(&mut self) {
-        self.warm_pairs = [None; MAX_VARS];
+        self.warm_pair_count = 0;
         self.warm_bound_count = 0;
     }
 
@@ -443,7 +451,8 @@ impl<T: Real> SafetyFilter<T> {
         }
         for (k, &pair) in self.row_pair.iter().take(self.problem.m).enumerate() {
             let Some(Some(p)) = self.pairs.get(pair as usize) else { continue };
-            if self.warm_pairs.iter().flatten().any(|&(a, b)| a == p.a && b == p.b)
+            let warm_pairs = self.warm_pairs.get(..self.warm_pair_count).unwrap_or(&[]);
+            if warm_pairs.iter().any(|&(a, b)| a == p.a && b == p.b)
                 && let Some(w) = warm.get_mut(warm_len)
             {
                 *w = (2 * n + k) as ConstraintId;
@@ -464,9 +473,8 @@ impl<T: Real> SafetyFilter<T> {
         }
         report.active_constraints = sol.active_count as u8;
         // Remember the active set for the next cycle.
-        self.warm_pairs = [None; MAX_VARS];
+        self.warm_pair_count = 0;
         self.warm_bound_count = 0;
-        let mut pair_slot = 0;
         for &c in sol.active_set() {
             let c = c as usize;
             if c < 2 * n {
@@ -478,9 +486,9 @@ impl<T: Real> SafetyFilter<T> {
                 self.row_pair.get(c - 2 * n).and_then(|&k| self.pairs.get(k as usize))
             {
                 report.active_pairs += 1;
-                if let Some(w) = self.warm_pairs.get_mut(pair_slot) {
-                    *w = Some((p.a, p.b));
-                    pair_slot += 1;
+                if let Some(w) = self.warm_pairs.get_mut(self.warm_pair_count) {
+                    *w = (p.a, p.b);
+                    self.warm_pair_count += 1;
                 }
             }
         }
@@ -740,8 +748,25 @@ impl<T: Real> SafetyFilter<T> {
                 }
             })
         });
+        // The speed / limit box of each variable as centre ± half-width, and a scale for the
+        // presolve's rounding bound (zero past `n`: those columns are zero in every row).
+        let half = T::of(0.5);
+        let mut box_centre = [T::zero(); MAX_VARS];
+        let mut box_half_width = [T::zero(); MAX_VARS];
+        let mut box_scale = [T::zero(); MAX_VARS];
+        for (i, ((centre, width), scale)) in
+            box_centre.iter_mut().zip(box_half_width.iter_mut()).zip(box_scale.iter_mut()).enumerate().take(n)
+        {
+            let (lo, hi) = (at(&self.problem.lower, i), at(&self.problem.upper, i));
+            *centre = (lo + hi) * half;
+            *width = (hi - lo) * half;
+            *scale = real::fabs(*centre) + *width;
+        }
+        // Presolve slack: a bound on the rounding error of the box minimum below, relative to
+        // Σ |a_j| (|centre_j| + half-width_j); 64 ε covers the 17-term sums with room to spare.
+        let presolve_slack = T::of(64.0) * T::EPSILON;
         for (k, pair) in self.pairs.iter().enumerate().take(self.pair_count) {
-            let Some(p) = *pair else { continue };
+            let Some(p) = pair else { continue };
             let mut row = [T::zero(); MAX_VARS];
             // The base twist moves every robot body and no obstacle: it only enters the rows of
             // robot-obstacle pairs (between two robot bodies it cancels).
@@ -750,25 +775,33 @@ impl<T: Real> SafetyFilter<T> {
             add_motion(&mut row, p.b, &p.point_b, &p.normal, -dt, &screws, base);
             let excess = p.distance - c.safety_distance;
             let rhs = if excess > T::zero() { -c.gamma * excess } else { T::zero() };
-            if !row.iter().all(|&x| real::is_finite(x)) {
+            // One branch-free pass over the row (data-dependent jumps per entry, mispredicted
+            // on signed data, cost more than the arithmetic): Σ|a| (finite check), max |a|,
+            // and the minimum of a·q̇ over the box, min(a·lo, a·hi) = a·centre − |a|·half-width
+            // per entry, with its rounding scale.
+            let (mut sum_abs, mut lever, mut centre, mut spread, mut scale) =
+                (T::zero(), T::zero(), T::zero(), T::zero(), T::zero());
+            for (((&a, &m), &w), &s) in row.iter().zip(&box_centre).zip(&box_half_width).zip(&box_scale) {
+                let magnitude = real::fabs(a);
+                sum_abs += magnitude;
+                lever = max(lever, magnitude);
+                centre += a * m;
+                spread += magnitude * w;
+                scale += magnitude * s;
+            }
+            if !real::is_finite(sum_abs) {
                 return Err(FilterOutcome::NonFiniteInput);
             }
             // A row whose lever arms are all below 1 µm says nothing no motion could change (a
             // link that cannot move along the normal); in f32 it would be rounding noise that
             // cuts the feasible set at random. Leave it out.
-            let lever = row.iter().fold(T::zero(), |m, &x| max(m, real::abs(x)));
             if lever <= dt * T::of(1e-6) {
                 continue;
             }
             // Implied by the bounds: even the worst motion inside the speed / limit box cannot
-            // close the gap this cycle (min over the box of a·q̇ ≥ b). Exact presolve: the
-            // optimum does not change, the QP gets smaller.
-            let mut worst = T::zero();
-            for ((&a, &lower), &upper) in
-                row.iter().zip(self.problem.lower.iter()).zip(self.problem.upper.iter()).take(n)
-            {
-                worst += min(a * lower, a * upper);
-            }
+            // close the gap this cycle (min over the box of a·q̇ ≥ b, after rounding). Exact
+            // presolve: the optimum does not change, the QP gets smaller.
+            let worst = centre - spread - presolve_slack * scale;
             if worst >= rhs {
                 continue;
             }
@@ -876,7 +909,8 @@ fn lever_bounds<T: Real>(
 pub struct Assembly<T> {
     /// More pairs were close than fit into the QP.
     pub truncated: bool,
-    /// Smallest signed distance over all checked pairs, m.
+    /// Smallest signed distance over the pairs within their activation distance, m (+∞ when
+    /// none).
     pub smallest_distance: T,
 }
 
@@ -978,6 +1012,36 @@ fn planar_extent<T: Real>(shape: &Shape<T>) -> T {
     sphere_planar_extent(&bounding_sphere(shape))
 }
 
+/// Cheap rejection of a pair farther apart than `activation` (m), before the exact query: A's
+/// bounding sphere against B's exact shape for a box (a large deck or table has a useless
+/// bounding sphere), else sphere against sphere and, for a capsule B (a long beam's bounding
+/// sphere is useless too), against B's core segment (one division instead of the full
+/// segment-segment search). Never true for a pair nearer than `activation`
+/// (`clearly_apart_never_drops_a_near_pair`). Compared squared, no square root: distance −
+/// radii > activation ⇔ distance² > (activation + radii)², all terms non-negative; the segment
+/// test keeps a 1e-4 relative margin on the square, far above rounding, as `proximity_within`
+/// does.
+fn clearly_apart<T: Real>(a: &Candidate<'_, T>, b: &Candidate<'_, T>, activation: T) -> bool {
+    let Some(ba) = &a.sphere else { return false };
+    match (b.shape, &b.sphere) {
+        (Shape::Cuboid(c), _) => {
+            let reach = activation + ba.radius;
+            point_box_distance_squared(&ba.center, c) > reach * reach
+        }
+        (shape, Some(bb)) => {
+            let reach = activation + ba.radius + bb.radius;
+            if (ba.center - bb.center).norm_squared() > reach * reach {
+                return true;
+            }
+            let Shape::Capsule(cb) = shape else { return false };
+            let (_, near) = closest_point_segment(&ba.center, &cb.a, &cb.b);
+            let reach = activation + ba.radius + real::fabs(cb.radius);
+            (ba.center - near).norm_squared() > reach * reach * T::of(1.0001)
+        }
+        (_, None) => false,
+    }
+}
+
 /// Collects the nearest pairs within the activation distance into the filter's fixed buffer.
 struct Collector<'p, T: Real> {
     activation: T,
@@ -1004,34 +1068,14 @@ impl<'p, T: Real> Collector<'p, T> {
         // This pair's activation: the configured one, or more when the two bodies can close
         // the gap down to d_safe within this cycle.
         let activation = max(self.activation, self.safety_distance + a.reach + b.reach);
-        // Cheap rejection: A's bounding sphere against B's exact shape for a box (a large deck
-        // or table has a useless bounding sphere), else sphere against sphere.
-        // Compared squared (no square root): distance − radii > activation ⇔
-        // distance² > (activation + radii)², all terms non-negative.
-        if let Some(ba) = &a.sphere {
-            let far = match (b.shape, &b.sphere) {
-                (Shape::Cuboid(c), _) => {
-                    let reach = activation + ba.radius;
-                    point_box_distance_squared(&ba.center, c) > reach * reach
-                }
-                (_, Some(bb)) => {
-                    let reach = activation + ba.radius + bb.radius;
-                    (ba.center - bb.center).norm_squared() > reach * reach
-                }
-                (_, None) => false,
-            };
-            if far {
-                return;
-            }
+        if clearly_apart(a, b, activation) {
+            return;
         }
         let (sa, sb) = (a.shape, b.shape);
         let (a, b) = (a.body, b.body);
-        let Some(prox) = proximity(sa, sb) else { return };
+        let Some(prox) = proximity_within(sa, sb, activation) else { return };
         if prox.distance < self.smallest {
             self.smallest = prox.distance;
-        }
-        if !(prox.distance < activation) {
-            return;
         }
         let pair = Pair {
             a,
@@ -1092,6 +1136,55 @@ mod tests {
     use super::*;
     use crate::safety::SHIPPED_COLLISION_MODEL;
     use marc_ik::{LEFT_ARM, RIGHT_ARM};
+
+    /// The cheap rejection never drops a pair that the exact query finds within the
+    /// activation distance: random capsules (links, a 1.2 m beam), spheres and boxes, at
+    /// random activation distances, many of them close to the pair's distance.
+    #[test]
+    fn clearly_apart_never_drops_a_near_pair() {
+        use crate::safety::geometry::proximity;
+        let mut state = 0x0bad_5eed_1234_5678_u64;
+        let mut uniform = move |lo: f64, hi: f64| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut near, mut rejected) = (0usize, 0usize);
+        for k in 0..200_000 {
+            let mut point = |spread: f64| {
+                Vector3::new(uniform(-spread, spread), uniform(-spread, spread), uniform(-spread, spread))
+            };
+            let (c, d) = (point(0.6), point(0.6));
+            let shapes = [
+                Shape::Capsule(Capsule { a: c, b: c + point(0.15), radius: 0.05 }),
+                Shape::Capsule(Capsule { a: c, b: c + point(0.7), radius: 0.05 }),
+                Shape::Sphere(Sphere { center: c, radius: 0.03 }),
+                Shape::Cuboid(Cuboid {
+                    pose: marc_ik::pose::pose(marc_ik::pose::rot_z(1.0 + (k % 7) as f64), d),
+                    half_extents: Vector3::new(0.3, 0.2, 0.05),
+                }),
+            ];
+            let other = Shape::Capsule(Capsule { a: d, b: d + point(0.2), radius: 0.08 });
+            for shape in &shapes {
+                let (sa, sb) = if k % 2 == 0 { (&other, shape) } else { (shape, &other) };
+                let Some(exact) = proximity(sa, sb) else { continue };
+                // Half the activations just above the exact distance: the tightest case.
+                let activation = if k % 3 == 0 {
+                    uniform(0.02, 0.3)
+                } else {
+                    exact.distance.max(0.0) + uniform(0.0, 1e-6)
+                };
+                let (ca, cb) = (Candidate::new(Body::Static(0), sa), Candidate::new(Body::Static(1), sb));
+                let apart = clearly_apart(&ca, &cb, activation);
+                if exact.distance < activation {
+                    near += 1;
+                    assert!(!apart, "near pair rejected: {exact:?} activation {activation}: {sa:?} {sb:?}");
+                } else if apart {
+                    rejected += 1;
+                }
+            }
+        }
+        assert!(near > 100_000 && rejected > 50_000, "{near} near, {rejected} rejected");
+    }
 
     /// The constant lever bounds hold at any configuration: no point of any body is farther
     /// from a joint's origin than the bound says.

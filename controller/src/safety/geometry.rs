@@ -175,7 +175,7 @@ fn max<T: Real>(a: T, b: T) -> T {
 
 #[inline]
 fn max_abs<T: Real>(v: &Vector3<T>) -> T {
-    max(max(real::abs(v.x), real::abs(v.y)), real::abs(v.z))
+    max(max(real::fabs(v.x), real::fabs(v.y)), real::fabs(v.z))
 }
 
 #[inline]
@@ -340,9 +340,26 @@ pub fn closest_points_segments<T: Real>(
     best.unwrap_or_else(|| candidate(o, o, *p1, *p2))
 }
 
-/// Assembles the result for two round shapes (cores `c1` on A, `c2` on B, radii `ra`, `rb`).
-fn round_pair<T: Real>(c1: &Vector3<T>, c2: &Vector3<T>, ra: T, rb: T, normal: Vector3<T>) -> Proximity<T> {
-    let core = real::sqrt(norm_sq(&(c1 - c2)));
+/// Assembles the result for two round shapes (cores `c1` on A, `c2` on B, radii `ra`, `rb`):
+/// the normal is `c1 - c2` normalised when longer than `tol`, else `fallback()`. One square
+/// root serves the normal and the distance.
+fn round_pair<T: Real>(
+    c1: &Vector3<T>,
+    c2: &Vector3<T>,
+    ra: T,
+    rb: T,
+    tol: T,
+    fallback: impl FnOnce() -> Vector3<T>,
+) -> Proximity<T> {
+    let v = c1 - c2;
+    let n2 = norm_sq(&v);
+    let core = real::sqrt(n2);
+    // `unit_or_none`'s test, on the square root already taken.
+    let normal = if n2 > tol * tol && n2 > tiny_sq() && real::is_finite(n2) {
+        Vector3::new(v.x / core, v.y / core, v.z / core)
+    } else {
+        fallback()
+    };
     Proximity { distance: core - ra - rb, point_a: c1 - normal * ra, point_b: c2 + normal * rb, normal }
 }
 
@@ -356,11 +373,15 @@ fn round_pair<T: Real>(c1: &Vector3<T>, c2: &Vector3<T>, ra: T, rb: T, normal: V
 /// `c1 - r_a·normal` and `c2 + r_b·normal`, so `point_a - point_b = distance·normal` holds up to
 /// the (tiny) core distance.
 pub fn capsule_capsule<T: Real>(a: &Capsule<T>, b: &Capsule<T>) -> Proximity<T> {
-    let sc = closest_points_segments(&a.a, &a.b, &b.a, &b.b);
+    capsule_capsule_from(a, b, &closest_points_segments(&a.a, &a.b, &b.a, &b.b))
+}
+
+/// [`capsule_capsule`] from the cores' closest points `sc`.
+fn capsule_capsule_from<T: Real>(a: &Capsule<T>, b: &Capsule<T>, sc: &SegmentClosest<T>) -> Proximity<T> {
     let scale = max(max(max_abs(&a.a), max_abs(&a.b)), max(max_abs(&b.a), max_abs(&b.b)));
-    let normal = unit_or_none(&(sc.c1 - sc.c2), tol_length(scale))
-        .unwrap_or_else(|| fallback_normal_segments(&a.a, &a.b, &b.a, &b.b));
-    round_pair(&sc.c1, &sc.c2, a.radius, b.radius, normal)
+    round_pair(&sc.c1, &sc.c2, a.radius, b.radius, tol_length(scale), || {
+        fallback_normal_segments(&a.a, &a.b, &b.a, &b.b)
+    })
 }
 
 /// Capsule A against sphere B: distance of the sphere's centre to the core segment minus both
@@ -369,9 +390,9 @@ pub fn capsule_capsule<T: Real>(a: &Capsule<T>, b: &Capsule<T>) -> Proximity<T> 
 pub fn capsule_sphere<T: Real>(a: &Capsule<T>, b: &Sphere<T>) -> Proximity<T> {
     let (_, c1) = closest_point_segment(&b.center, &a.a, &a.b);
     let scale = max(max(max_abs(&a.a), max_abs(&a.b)), max_abs(&b.center));
-    let normal = unit_or_none(&(c1 - b.center), tol_length(scale))
-        .unwrap_or_else(|| perpendicular(&(a.b - a.a)).unwrap_or_else(unit_z));
-    round_pair(&c1, &b.center, a.radius, b.radius, normal)
+    round_pair(&c1, &b.center, a.radius, b.radius, tol_length(scale), || {
+        perpendicular(&(a.b - a.a)).unwrap_or_else(unit_z)
+    })
 }
 
 /// Sphere A against sphere B (concentric spheres get the normal `+z`).
@@ -691,6 +712,71 @@ pub fn proximity<T: Real>(a: &Shape<T>, b: &Shape<T>) -> Option<Proximity<T>> {
         (B(_), B(_)) | (H(_), H(_)) => return None,
     };
     Some(p)
+}
+
+/// [`proximity`], for a pair that matters only when nearer than `limit` (m): `None` when the
+/// signed distance is not below `limit` (and for the unsupported pairs). Equal to `proximity`
+/// filtered by `distance < limit`, bit for bit.
+///
+/// Cheaper for far pairs of round shapes: once the closest core points are known, a pair whose
+/// squared core distance clearly exceeds `(limit + r_a + r_b)²` is refused before the square
+/// roots and the normal. "Clearly": with a relative margin of 1e-4 on the square, far above
+/// rounding, so a pair kept by the exact test is never refused by the cheap one.
+pub fn proximity_within<T: Real>(a: &Shape<T>, b: &Shape<T>, limit: T) -> Option<Proximity<T>> {
+    let far_cores = |core_squared: T, ra: T, rb: T| {
+        let reach = limit + real::abs(ra) + real::abs(rb);
+        reach > T::zero() && core_squared > reach * reach * T::of(1.0001)
+    };
+    let p = match (a, b) {
+        (Shape::Capsule(x), Shape::Capsule(y)) => {
+            let sc = closest_points_segments(&x.a, &x.b, &y.a, &y.b);
+            if far_cores(sc.distance_squared, x.radius, y.radius) {
+                return None;
+            }
+            capsule_capsule_from(x, y, &sc)
+        }
+        (Shape::Capsule(x), Shape::Sphere(y)) => {
+            let (_, c1) = closest_point_segment(&y.center, &x.a, &x.b);
+            if far_cores(norm_sq(&(c1 - y.center)), x.radius, y.radius) {
+                return None;
+            }
+            capsule_sphere(x, y)
+        }
+        (Shape::Capsule(x), Shape::Cuboid(y)) => {
+            if capsule_beyond_face(x, y, limit) {
+                return None;
+            }
+            capsule_cuboid(x, y)
+        }
+        (Shape::Cuboid(x), Shape::Capsule(y)) => {
+            if capsule_beyond_face(y, x, limit) {
+                return None;
+            }
+            capsule_cuboid(y, x).flipped()
+        }
+        _ => proximity(a, b)?,
+    };
+    (p.distance < limit).then_some(p)
+}
+
+/// The whole core of capsule `a` lies beyond one face plane of box `b` by clearly more than
+/// `limit` plus the radius: then the capsule is at least `limit` from the box (the face's
+/// outward normal separates them), found with two point transforms instead of
+/// [`capsule_cuboid`]'s full search. The same 1e-4 relative margin as in
+/// [`proximity_within`].
+fn capsule_beyond_face<T: Real>(a: &Capsule<T>, b: &Cuboid<T>, limit: T) -> bool {
+    let frame = Frame::of(&b.pose);
+    let (al, bl) = (frame.to_local(&a.a), frame.to_local(&a.b));
+    let h = half_extents(b);
+    let reach = (limit + real::fabs(a.radius)) * T::of(1.0001);
+    if !(reach > T::zero()) {
+        return false;
+    }
+    let beyond = |p: T, q: T, half: T| {
+        let wall = half + reach;
+        (p > wall && q > wall) || (p < -wall && q < -wall)
+    };
+    beyond(al.x, bl.x, h.x) || beyond(al.y, bl.y, h.y) || beyond(al.z, bl.z, h.z)
 }
 
 /// A sphere containing the shape, for cheap pruning (`None` for a half-space). The radius is
