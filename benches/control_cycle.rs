@@ -197,6 +197,7 @@ fn main() {
                 held: [None, None],
                 gripper_touches_obstacles: [false; 2],
                 hand_over: false,
+                arm_weight: [1.0; 2],
             };
             black_box(filter.filter(black_box(&input)))
         })

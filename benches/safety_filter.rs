@@ -102,6 +102,7 @@ fn arm_input<'a>(
         held,
         gripper_touches_obstacles: [false; 2],
         hand_over: false,
+        arm_weight: [1.0; 2],
     }
 }
 
@@ -180,6 +181,7 @@ fn pressing_sequence() -> Vec<CycleInput> {
             held: [Some(bolt), Some(bolt)],
             gripper_touches_obstacles: [false; 2],
             hand_over: false,
+            arm_weight: [1.0; 2],
         });
         for (qa, va) in q.iter_mut().zip(r.qdot.iter()) {
             for (x, v) in qa.iter_mut().zip(va.iter()) {

@@ -28,7 +28,9 @@ use crate::task::observation::{LastActions, ObservationInputs, PoseObs, build_ob
 use crate::task::predicates::{
     HANDOVER_GRASP_OFFSET_M, bar_grasp_rotation, bolt_half_point, distance, ready_for_ik, yaw_of,
 };
-use crate::task::{ARM_ACTION_DIM, AgentRole, OBS_DIM, POLICY_WIDTH, TaskId, WHEEL_ACTION_DIM};
+use crate::task::{
+    ARM_ACTION_DIM, AgentRole, BEAM_PLATE_TARGET_YAW_RAD, OBS_DIM, POLICY_WIDTH, TaskId, WHEEL_ACTION_DIM,
+};
 use marc_ik::pose::{Pose, pose};
 use marc_ik::{ARM_DOF, ArmModel, Link, ModelError, ToolFrame};
 
@@ -48,6 +50,12 @@ pub const LINE_SETTLE_CYCLES: u32 = 100;
 /// Height above its target at which the place line lets an object go, m (it drops onto the
 /// surface).
 pub const PLACE_CLEARANCE_M: f32 = 0.003;
+/// Objective weight multiplier of an arm that sets its object down, lets go, backs off or is
+/// done (beside its object): the filter changes the other arm's motion first.
+pub const PRIORITY_ARM_WEIGHT: f32 = 100.0;
+/// How far task 2's left gripper backs straight up off the plate's handle after letting go,
+/// m (out of the way of the bolt going into the plate: its handle is 7 cm from the hole).
+pub const RETREAT_HEIGHT_M: f32 = 0.10;
 /// Fastest measured joint speed at which an arm at the end of an IK line counts as at rest,
 /// rad/s (a 1 m lever then moves its fingertips under 3 cm/s).
 pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
@@ -403,6 +411,7 @@ impl<'a> Controller<'a> {
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
                     }
+                    Phase::Retreat => Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + RETREAT_HEIGHT_M])),
                     _ => None,
                 };
                 let st = side.of_mut(&mut self.state);
@@ -536,14 +545,27 @@ impl<'a> Controller<'a> {
             // phases bring the gripper onto an object or set one down; while it holds one, the
             // object's own capsule (which the fingers close around) keeps the margin instead.
             gripper_touches_obstacles: self.state.map(|s| {
-                matches!(s.phase, Phase::Grasp | Phase::Place | Phase::Release | Phase::Receive)
-                    || s.phase.holds()
+                matches!(
+                    s.phase,
+                    Phase::Grasp | Phase::Place | Phase::Release | Phase::Receive | Phase::Retreat
+                ) || s.phase.holds()
             }),
             // Task 3 from the left arm's pick to its letting go: the right gripper comes for
             // the bolt in the left one.
             hand_over: self.task == TaskId::BoltHandover
                 && matches!(self.state[0].phase, Phase::Transport | Phase::HandOver | Phase::Release)
                 && matches!(self.state[1].phase, Phase::Approach | Phase::Receive | Phase::Transport),
+            // An arm setting its object down, letting go, backing off or parked beside it
+            // keeps its motion; the filter moves the other arm first (measured, task 2 in the
+            // dynamic mode: the parked left gripper, pushed aside by the filter as the bolt
+            // came, dragged the plate 2-19 cm off the beam).
+            arm_weight: self.state.map(|s| {
+                if self.task == TaskId::BeamPlate && matches!(s.phase, Phase::Release | Phase::Retreat) {
+                    PRIORITY_ARM_WEIGHT
+                } else {
+                    1.0
+                }
+            }),
         };
         let out = if self.filter_enabled {
             self.filter.filter(&input)
@@ -746,8 +768,8 @@ impl<'a> Controller<'a> {
     }
 
     /// The IK line that sets the held object down at `target`: the gripper turns so the
-    /// object stands upright again (its yaw kept), and the object's centre, not the fingertip
-    /// centre, ends on the target.
+    /// object stands upright again (its yaw kept; task 2's plate turned to its place's yaw on
+    /// the beam), and the object's centre, not the fingertip centre, ends on the target.
     fn place_line(&self, tip: &Pose<f32>, side: Side, frame: &SensorFrame, target: [f32; 3]) -> IkLine {
         let k = match (self.task, side) {
             (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Right) => 1,
@@ -757,7 +779,13 @@ impl<'a> Controller<'a> {
         let [w, x, y, z] = object.rotation;
         let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
         let r_obj = q.to_rotation_matrix();
-        let yaw = yaw_of(object.rotation);
+        // Task 2's plate is turned to its place's yaw on the beam (training granted the
+        // placement only within 0.15 rad of it; measured: plates set down 0.16-0.25 rad off
+        // with their own yaw kept); a bolt keeps its yaw (it is symmetric about its axis).
+        let yaw = match (self.task, side) {
+            (TaskId::BeamPlate, Side::Left) => BEAM_PLATE_TARGET_YAW_RAD,
+            _ => yaw_of(object.rotation),
+        };
         // Upright either way up, whichever is nearer (a bolt is symmetric; task 3's right
         // gripper holds it by the end that stood on the table).
         let upright = if r_obj[(2, 2)] >= 0.0 {

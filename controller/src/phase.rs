@@ -4,6 +4,9 @@
 //! tasks 1-2, and task 3's right arm after it received the bolt:
 //!   Approach (policy) → Grasp (IK line, close) → Transport (policy) → Place (IK line)
 //!   → Release (open) → Done
+//! task 2:         the left arm backs off the plate after letting go: Release → Retreat (IK
+//!                 line straight up) → Done; the right arm starts placing the bolt only once
+//!                 the left arm is Done (the bolt goes into the plate's hole)
 //! task 3, left:   Approach → Grasp → Transport (to the hand-over point) → HandOver (hold still
 //!                 until the right arm has closed on the bolt) → Release → Done
 //! task 3, right:  Approach → Receive (IK line to the bolt in the left gripper, close; only
@@ -87,6 +90,9 @@ pub enum Phase {
     AwaitLift,
     /// Task 4: both arms lift the box along a vertical IK line.
     Lift,
+    /// Task 2, left arm: after letting go of the plate, straight up off its handle (IK line),
+    /// out of the way of the bolt going into the plate.
+    Retreat,
     /// Finished.
     Done,
     /// Stopped after a fault: the command holds the arm where it is.
@@ -101,7 +107,7 @@ impl Phase {
 
     /// The analytic IK moves the arm along a straight line in this phase.
     pub const fn uses_ik(self) -> bool {
-        matches!(self, Phase::Grasp | Phase::Place | Phase::Receive | Phase::Lift)
+        matches!(self, Phase::Grasp | Phase::Place | Phase::Receive | Phase::Lift | Phase::Retreat)
     }
 
     /// The arm holds its object (the gripper is closed on it).
@@ -123,6 +129,7 @@ impl Phase {
             8 => Phase::Lift,
             9 => Phase::Done,
             10 => Phase::Hold,
+            11 => Phase::Retreat,
             _ => return None,
         })
     }
@@ -141,6 +148,7 @@ impl Phase {
             Phase::Lift => 8,
             Phase::Done => 9,
             Phase::Hold => 10,
+            Phase::Retreat => 11,
         }
     }
 }
@@ -212,7 +220,13 @@ pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> P
                 } else {
                     Phase::Transport
                 }
-            } else if ev.near_target {
+            } else if ev.near_target
+                && !(task == TaskId::BeamPlate && side == Side::Right && ev.partner != Phase::Done)
+            {
+                // Task 2's bolt goes into the plate's hole: it waits for the plate to lie on
+                // the beam and the left arm to be out of the way (training grants the bolt's
+                // placement only after the plate's, measured: bolts placed first, plates then
+                // set down beside them).
                 Phase::Place
             } else {
                 Phase::Transport
@@ -234,10 +248,19 @@ pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> P
             }
         }
         Phase::Release => {
-            if ev.gripper_done {
+            if !ev.gripper_done {
+                Phase::Release
+            } else if task == TaskId::BeamPlate && side == Side::Left {
+                Phase::Retreat
+            } else {
+                Phase::Done
+            }
+        }
+        Phase::Retreat => {
+            if ev.line_done {
                 Phase::Done
             } else {
-                Phase::Release
+                Phase::Retreat
             }
         }
         Phase::AwaitLift => {
@@ -265,7 +288,7 @@ pub const fn gripper_closed(phase: Phase, line_done: bool) -> bool {
         // Close once the fingertips have arrived.
         Phase::Grasp | Phase::Receive => line_done,
         Phase::Transport | Phase::Place | Phase::HandOver | Phase::AwaitLift | Phase::Lift => true,
-        Phase::Approach | Phase::Release | Phase::Done => false,
+        Phase::Approach | Phase::Release | Phase::Retreat | Phase::Done => false,
         // Keep whatever it was: the controller holds the previous gripper command.
         Phase::Hold => false,
     }
@@ -275,7 +298,7 @@ pub const fn gripper_closed(phase: Phase, line_done: bool) -> bool {
 mod tests {
     use super::*;
 
-    const ALL: [Phase; 11] = [
+    const ALL: [Phase; 12] = [
         Phase::Approach,
         Phase::Grasp,
         Phase::Transport,
@@ -287,6 +310,7 @@ mod tests {
         Phase::Lift,
         Phase::Done,
         Phase::Hold,
+        Phase::Retreat,
     ];
 
     fn quiet() -> PhaseEvents {
@@ -358,12 +382,49 @@ mod tests {
                     e.gripper_done = true;
                 };
                 assert_eq!(step(task, side, Phase::Grasp, grasped), Phase::Transport);
-                assert_eq!(step(task, side, Phase::Transport, |e| e.near_target = true), Phase::Place);
+                let arrived = |e: &mut PhaseEvents| {
+                    e.near_target = true;
+                    e.partner = Phase::Done;
+                };
+                assert_eq!(step(task, side, Phase::Transport, arrived), Phase::Place);
                 assert_eq!(step(task, side, Phase::Place, |e| e.line_done = true), Phase::Release);
-                assert_eq!(step(task, side, Phase::Release, |e| e.gripper_done = true), Phase::Done);
+                let released = step(task, side, Phase::Release, |e| e.gripper_done = true);
+                if task == TaskId::BeamPlate && side == Side::Left {
+                    assert_eq!(released, Phase::Retreat);
+                    assert_eq!(step(task, side, Phase::Retreat, |_| {}), Phase::Retreat);
+                    assert_eq!(step(task, side, Phase::Retreat, |e| e.line_done = true), Phase::Done);
+                } else {
+                    assert_eq!(released, Phase::Done);
+                }
                 assert_eq!(step(task, side, Phase::Done, |e| e.ready_for_ik = true), Phase::Done);
             }
         }
+    }
+
+    /// Task 2's bolt is placed only once the plate's arm is Done; task 1's right arm does not
+    /// wait.
+    #[test]
+    fn beam_plate_bolt_waits_for_the_plate() {
+        let near = |partner: Phase| {
+            move |e: &mut PhaseEvents| {
+                e.near_target = true;
+                e.partner = partner;
+            }
+        };
+        for partner in [Phase::Approach, Phase::Transport, Phase::Place, Phase::Release, Phase::Retreat] {
+            assert_eq!(
+                step(TaskId::BeamPlate, Side::Right, Phase::Transport, near(partner)),
+                Phase::Transport,
+                "{partner:?}"
+            );
+            assert_eq!(
+                step(TaskId::BoltPickPlace, Side::Right, Phase::Transport, near(partner)),
+                Phase::Place
+            );
+            // The plate's arm never waits for the bolt's.
+            assert_eq!(step(TaskId::BeamPlate, Side::Left, Phase::Transport, near(partner)), Phase::Place);
+        }
+        assert_eq!(step(TaskId::BeamPlate, Side::Right, Phase::Transport, near(Phase::Done)), Phase::Place);
     }
 
     #[test]

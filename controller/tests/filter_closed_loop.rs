@@ -157,6 +157,7 @@ fn run_scenarios(config: FilterConfig<f64>, count: usize, seed: u64) {
                 held: [None, None],
                 gripper_touches_obstacles: [false; 2],
                 hand_over: false,
+                arm_weight: [1.0; 2],
             });
             if out.report.intervened {
                 interventions += 1;

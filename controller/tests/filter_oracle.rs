@@ -148,6 +148,7 @@ fn matches_clarabel_on_10000_robot_states() {
             held: s.held,
             gripper_touches_obstacles: [false; 2],
             hand_over: false,
+            arm_weight: [1.0; 2],
         };
         f.build_problem(&input).expect("finite input");
         let p = f.problem().clone();
@@ -211,6 +212,7 @@ fn f32_filter_matches_clarabel_within_1e_4() {
             held,
             gripper_touches_obstacles: [false; 2],
             hand_over: false,
+            arm_weight: [1.0; 2],
         };
         let out = f.filter(&input);
         // The oracle solves the f32 problem's data in f64.
@@ -296,6 +298,7 @@ fn safe_proposals_come_back_unchanged_and_outputs_are_feasible() {
             held: [None, None],
             gripper_touches_obstacles: [false; 2],
             hand_over: false,
+            arm_weight: [1.0; 2],
         };
         f.build_problem(&input).expect("finite");
         let p = f.problem().clone();
@@ -342,6 +345,7 @@ fn non_finite_input_gives_the_braking_fallback() {
         held: [None, None],
         gripper_touches_obstacles: [false; 2],
         hand_over: false,
+        arm_weight: [1.0; 2],
     });
     assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::NonFiniteInput);
     // Brakes at 10 rad/s² for one 10 ms cycle: 0.5 -> 0.4 rad/s.
@@ -362,7 +366,61 @@ fn non_finite_input_gives_the_braking_fallback() {
         held: [None, None],
         gripper_touches_obstacles: [false; 2],
         hand_over: false,
+        arm_weight: [1.0; 2],
     });
     assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::NonFiniteInput);
     assert_eq!(out.qdot, [[0.0; ARM_DOF]; 2]);
+}
+
+/// An arm's objective weight gives it priority: pressing both grippers together, the arm
+/// weighted 100 keeps nearly its proposal and the other gives way; the same output for weights
+/// [1, 1] changes both. A weight that is not positive and finite is refused like a NaN.
+#[test]
+fn arm_weight_gives_an_arm_priority() {
+    use marc_ik::{ToolFrame, pose};
+    let mut f = filter(FilterConfig::<f64>::default_100hz());
+    let arms = f.arms().clone();
+    let down = |y: f64| pose::pose(pose::rot_y(std::f64::consts::PI), Vector3::new(0.85, y, 1.0));
+    let ready = [0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0];
+    let solve =
+        |a: usize, y: f64| arms[a].solve_nearest(&down(y), ToolFrame::Fingertips, &ready).expect("ik").q;
+    let q = [solve(0, 0.12), solve(1, -0.12)];
+    let goal = [solve(0, -0.02), solve(1, 0.02)];
+    let qdot_ref: [[f64; ARM_DOF]; 2] = core::array::from_fn(|a| {
+        core::array::from_fn(|j| {
+            let v = arms[a].speed_limits()[j];
+            ((goal[a][j] - q[a][j]) / 0.02).clamp(-v, v)
+        })
+    });
+    let input = |arm_weight: [f64; 2]| FilterInput {
+        q,
+        qdot_ref,
+        qdot_prev: [[0.0; ARM_DOF]; 2],
+        base_ref: None,
+        base_prev: [0.0; 3],
+        obstacles: &[],
+        held: [None, None],
+        gripper_touches_obstacles: [false; 2],
+        hand_over: false,
+        arm_weight,
+    };
+    let change = |out: &marc_controller::safety::FilterOutput<f64>, a: usize| {
+        out.qdot[a].iter().zip(qdot_ref[a].iter()).map(|(x, r)| (x - r).powi(2)).sum::<f64>().sqrt()
+    };
+    let even = f.filter(&input([1.0, 1.0]));
+    assert_eq!(even.report.outcome, marc_controller::safety::FilterOutcome::Solved);
+    assert!(even.report.active_pairs > 0, "the proposal must hit a barrier: {:?}", even.report);
+    let left_first = f.filter(&input([100.0, 1.0]));
+    assert_eq!(left_first.report.outcome, marc_controller::safety::FilterOutcome::Solved);
+    let (even_l, even_r) = (change(&even, 0), change(&even, 1));
+    let (first_l, first_r) = (change(&left_first, 0), change(&left_first, 1));
+    assert!(even_l > 1e-3 && even_r > 1e-3, "both give way at equal weights: {even_l} {even_r}");
+    assert!(
+        first_l < 0.1 * even_l && first_r > even_r,
+        "left {first_l} vs {even_l}, right {first_r} vs {even_r}"
+    );
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let out = f.filter(&input([1.0, bad]));
+        assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::NonFiniteInput, "{bad}");
+    }
 }

@@ -209,6 +209,12 @@ pub struct FilterInput<'a, T: Real> {
     /// gripper capsules, bounds of whole grippers, overlap long before the fingers do). Every
     /// other pair keeps its margin.
     pub hand_over: bool,
+    /// Per arm, a multiplier of its joints' objective weights (1 = the configured weights;
+    /// finite and > 0, else the input is refused as [`FilterOutcome::NonFiniteInput`]). A
+    /// large value gives that arm priority: the filter then changes the other arm's motion
+    /// first (an arm letting go of an object, or parked beside one, must not be pushed
+    /// sideways into it).
+    pub arm_weight: [T; ARMS],
 }
 
 /// How the cycle's filter ended. Anything but `Solved` means the fallback was commanded.
@@ -222,7 +228,8 @@ pub enum FilterOutcome {
     /// before a joint limit).
     Infeasible,
     /// A position, proposal, previous command, obstacle or held-object number was NaN or
-    /// infinite (checked before any geometry).
+    /// infinite, or an arm weight was not a positive finite number (checked before any
+    /// geometry).
     NonFiniteInput,
 }
 
@@ -581,7 +588,7 @@ impl<T: Real> SafetyFilter<T> {
                 }
                 set(&mut self.problem.lower, i, lo);
                 set(&mut self.problem.upper, i, hi);
-                set(&mut self.problem.weight, i, at(&c.joint_weight, j));
+                set(&mut self.problem.weight, i, at(&c.joint_weight, j) * at(&input.arm_weight, arm));
                 set(&mut self.problem.reference, i, at2(&input.qdot_ref, arm, j));
             }
         }
@@ -976,7 +983,8 @@ fn input_is_finite<T: Real>(input: &FilterInput<'_, T>) -> bool {
         .all(|&x| real::is_finite(x));
     let obstacles = input.obstacles.iter().take(MAX_OBSTACLES).all(|o| o.shape.is_finite());
     let held = input.held.iter().flatten().all(|h| Shape::Capsule(*h).is_finite());
-    arrays && obstacles && held
+    let weights = input.arm_weight.iter().all(|&w| w > T::zero() && real::is_finite(w));
+    arrays && obstacles && held && weights
 }
 
 /// A body of this cycle with its shape and bounding sphere.

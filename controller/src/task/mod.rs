@@ -21,6 +21,11 @@ pub const ARM_ACTION_DIM: usize = 7;
 pub const WHEEL_ACTION_DIM: usize = 8;
 /// Most agents in a task (box transport: wheels, left arm, right arm).
 pub const MAX_AGENTS: usize = 3;
+/// Task 2: the plate's yaw on the beam, rad (base frame). The beam runs along the base's y
+/// axis and the plate's bolt hole sits off its centre, so the plate must lie at this yaw, not
+/// turned by π (the scene's target `yaw = 0`; training grants the placement within 0.15 rad of
+/// it).
+pub const BEAM_PLATE_TARGET_YAW_RAD: f32 = 0.0;
 
 /// A task of the paper (section 4), with its CLI name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

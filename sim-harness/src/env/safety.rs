@@ -93,6 +93,9 @@ impl TrainingFilter {
             held: [0, 1].map(|a| if holding[a] { self.held[a] } else { None }),
             gripper_touches_obstacles: holding,
             hand_over: self.hand_over_task && holding[0],
+            // Training knows no phases: both arms weigh the same (the controller gives an arm
+            // letting go of, or parked beside, its object priority).
+            arm_weight: [1.0; 2],
         };
         let out = self.filter.filter(&input);
         self.interventions += u64::from(out.report.intervened);
