@@ -50,8 +50,8 @@ pub const LINE_SETTLE_CYCLES: u32 = 100;
 /// Height above its target at which the place line lets an object go, m (it drops onto the
 /// surface).
 pub const PLACE_CLEARANCE_M: f32 = 0.003;
-/// Objective weight multiplier of an arm that sets its object down, lets go, backs off or is
-/// done (beside its object): the filter changes the other arm's motion first.
+/// Objective weight multiplier of task 2's left arm while it lets go of the plate and backs off
+/// it: the filter changes the other arm's motion first.
 pub const PRIORITY_ARM_WEIGHT: f32 = 100.0;
 /// How far task 2's left gripper backs straight up off the plate's handle after letting go,
 /// m (out of the way of the bolt going into the plate: its handle is 7 cm from the hole).
@@ -555,10 +555,11 @@ impl<'a> Controller<'a> {
             hand_over: self.task == TaskId::BoltHandover
                 && matches!(self.state[0].phase, Phase::Transport | Phase::HandOver | Phase::Release)
                 && matches!(self.state[1].phase, Phase::Approach | Phase::Receive | Phase::Transport),
-            // An arm setting its object down, letting go, backing off or parked beside it
-            // keeps its motion; the filter moves the other arm first (measured, task 2 in the
-            // dynamic mode: the parked left gripper, pushed aside by the filter as the bolt
-            // came, dragged the plate 2-19 cm off the beam).
+            // Task 2's left arm keeps its motion while it lets go of the plate and backs off;
+            // the filter moves the other arm first (measured, dynamic mode: the open gripper,
+            // pushed aside by the filter as the bolt came, dragged the plate 2-19 cm off the
+            // beam). Not once Done (the bolt could then never pass it: 97 / 0 % placement),
+            // and not in task 1 (its right placement fell from 95 to 91 %).
             arm_weight: self.state.map(|s| {
                 if self.task == TaskId::BeamPlate && matches!(s.phase, Phase::Release | Phase::Retreat) {
                     PRIORITY_ARM_WEIGHT

@@ -3,7 +3,7 @@
 //! completing every task in the dynamic mode.
 
 use marc_controller::task::{MAX_AGENTS, TaskId};
-use marc_sim::env::TaskEnv;
+use marc_sim::env::{StepOutcome, TaskEnv};
 use marc_sim::expert::Expert;
 use marc_sim::rng::Rng;
 use marc_sim::vec_env::{ACTION_SLOTS, VecEnv};
@@ -166,25 +166,32 @@ fn scripted_expert_completes_every_task_in_the_dynamic_mode() {
     }
 }
 
-#[test]
-fn instant_grants_reward_the_pick_once() {
-    // Put the left fingertips on the left bolt by IK: the next step grants the pick (+1).
-    let mut env = TaskEnv::shipped(TaskId::BoltPickPlace, Fidelity::Kinematic).unwrap();
-    env.reset(5);
-    let bolt = env.world().objects()[0].pose.translation.vector;
+/// `task` reset to `seed`, arm `arm`'s fingertips put by IK `height` m straight above its
+/// object (gripper pointing down), then one zero-action step: the env and that step.
+fn tip_above_object(task: TaskId, seed: u64, arm: usize, height: f64) -> (TaskEnv, StepOutcome) {
+    let mut env = TaskEnv::shipped(task, Fidelity::Kinematic).unwrap();
+    env.reset(seed);
+    let object = env.world().objects()[arm].pose.translation.vector;
     let goal = marc_ik::Pose::from_parts(
-        nalgebra::Translation3::from(bolt + nalgebra::Vector3::new(0.0, 0.0, 0.03)),
+        nalgebra::Translation3::from(object + nalgebra::Vector3::new(0.0, 0.0, height)),
         marc_sim::expert::down(0.0),
     );
-    let q = env.world().geometry().arms()[0]
-        .solve_nearest(&goal, marc_ik::ToolFrame::Fingertips, &env.world().robot().arm_q[0])
+    let q = env.world().geometry().arms()[arm]
+        .solve_nearest(&goal, marc_ik::ToolFrame::Fingertips, &env.world().robot().arm_q[arm])
         .expect("ik")
         .q;
     let mut cmd = env.hold_command();
-    cmd.arm_q_target[0] = q;
+    cmd.arm_q_target[arm] = q;
     env.world_mut().set_command(cmd);
     env.world_mut().advance(3.0);
     let out = env.step(&[&[0.0; 7], &[0.0; 7]]);
+    (env, out)
+}
+
+#[test]
+fn instant_grants_reward_the_pick_once() {
+    // Put the left fingertips on the left bolt by IK: the next step grants the pick (+1).
+    let (mut env, out) = tip_above_object(TaskId::BoltPickPlace, 5, 0, 0.03);
     assert!(out.info.picked[0] && !out.info.picked[1], "{:?}", out.info);
     assert!(out.rewards[0] > 0.5, "{:?}", out.rewards);
     assert!(env.world().held_by(0).is_some());
@@ -197,41 +204,11 @@ fn beam_plate_pays_nothing_for_hovering_before_the_pick() {
     // Task 2's alignment term is a penalty (cos − 1): the right gripper pointing straight down
     // 0.12 m above the bolt (aligned, just out of the grant) earns no positive step reward.
     // With the paper's +0.1 bonus this step paid −0.2 · 0.12 + 0.1 = +0.076.
-    let mut env = TaskEnv::shipped(TaskId::BeamPlate, Fidelity::Kinematic).unwrap();
-    env.reset(3);
-    let bolt = env.world().objects()[1].pose.translation.vector;
-    let goal = marc_ik::Pose::from_parts(
-        nalgebra::Translation3::from(bolt + nalgebra::Vector3::new(0.0, 0.0, 0.12)),
-        marc_sim::expert::down(0.0),
-    );
-    let q = env.world().geometry().arms()[1]
-        .solve_nearest(&goal, marc_ik::ToolFrame::Fingertips, &env.world().robot().arm_q[1])
-        .expect("ik")
-        .q;
-    let mut cmd = env.hold_command();
-    cmd.arm_q_target[1] = q;
-    env.world_mut().set_command(cmd);
-    env.world_mut().advance(3.0);
-    let out = env.step(&[&[0.0; 7], &[0.0; 7]]);
+    let (_, out) = tip_above_object(TaskId::BeamPlate, 3, 1, 0.12);
     assert!(!out.info.picked[1], "{:?}", out.info);
     assert!(out.rewards[1] <= 0.0 && out.rewards[1] > -0.05, "{:?}", out.rewards);
     // Task 1 keeps the paper's bonus.
-    let mut env = TaskEnv::shipped(TaskId::BoltPickPlace, Fidelity::Kinematic).unwrap();
-    env.reset(3);
-    let bolt = env.world().objects()[1].pose.translation.vector;
-    let goal = marc_ik::Pose::from_parts(
-        nalgebra::Translation3::from(bolt + nalgebra::Vector3::new(0.0, 0.0, 0.12)),
-        marc_sim::expert::down(0.0),
-    );
-    let q = env.world().geometry().arms()[1]
-        .solve_nearest(&goal, marc_ik::ToolFrame::Fingertips, &env.world().robot().arm_q[1])
-        .expect("ik")
-        .q;
-    let mut cmd = env.hold_command();
-    cmd.arm_q_target[1] = q;
-    env.world_mut().set_command(cmd);
-    env.world_mut().advance(3.0);
-    let out = env.step(&[&[0.0; 7], &[0.0; 7]]);
+    let (_, out) = tip_above_object(TaskId::BoltPickPlace, 3, 1, 0.12);
     assert!(!out.info.picked[1] && out.rewards[1] > 0.0, "{:?} {:?}", out.info, out.rewards);
 }
 

@@ -1145,17 +1145,21 @@ mod tests {
     use crate::safety::SHIPPED_COLLISION_MODEL;
     use marc_ik::{LEFT_ARM, RIGHT_ARM};
 
+    /// A seeded LCG: uniform numbers in `[lo, hi)`.
+    fn seeded_uniform(mut state: u64) -> impl FnMut(f64, f64) -> f64 {
+        move |lo, hi| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
+        }
+    }
+
     /// The cheap rejection never drops a pair that the exact query finds within the
     /// activation distance: random capsules (links, a 1.2 m beam), spheres and boxes, at
     /// random activation distances, many of them close to the pair's distance.
     #[test]
     fn clearly_apart_never_drops_a_near_pair() {
         use crate::safety::geometry::proximity;
-        let mut state = 0x0bad_5eed_1234_5678_u64;
-        let mut uniform = move |lo: f64, hi: f64| {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut uniform = seeded_uniform(0x0bad_5eed_1234_5678);
         let (mut near, mut rejected) = (0usize, 0usize);
         for k in 0..200_000 {
             let mut point = |spread: f64| {
@@ -1175,7 +1179,7 @@ mod tests {
             for shape in &shapes {
                 let (sa, sb) = if k % 2 == 0 { (&other, shape) } else { (shape, &other) };
                 let Some(exact) = proximity(sa, sb) else { continue };
-                // Half the activations just above the exact distance: the tightest case.
+                // Two thirds of the activations just above the exact distance: the tightest case.
                 let activation = if k % 3 == 0 {
                     uniform(0.02, 0.3)
                 } else {
@@ -1199,11 +1203,7 @@ mod tests {
     #[test]
     #[allow(clippy::needless_range_loop)] // j is joint j + 1 in two arrays and a frame query
     fn lever_bounds_hold_over_random_configurations() {
-        let mut state = 0x1234_5678_9abc_def0_u64;
-        let mut uniform = move |lo: f64, hi: f64| {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut uniform = seeded_uniform(0x1234_5678_9abc_def0);
         let caps = SHIPPED_COLLISION_MODEL.arm_bodies.map(|c| (c.z0, c.z1, c.radius));
         for spec in [&LEFT_ARM, &RIGHT_ARM] {
             let arm = ArmModel::<f64>::new(spec).expect("arm");

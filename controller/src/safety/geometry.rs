@@ -197,11 +197,18 @@ fn tol_length<T: Real>(scale: T) -> T {
     T::of(256.0) * T::EPSILON * scale
 }
 
+/// A vector of squared length `n2` is long enough to normalise: `|v| > tol`, `|v|²` not tiny,
+/// and finite.
+#[inline]
+fn normalisable<T: Real>(n2: T, tol: T) -> bool {
+    n2 > tol * tol && n2 > tiny_sq() && real::is_finite(n2)
+}
+
 /// `v / |v|` when `|v| > tol` (and `|v|²` is not tiny), else `None`.
 #[inline]
 fn unit_or_none<T: Real>(v: &Vector3<T>, tol: T) -> Option<Vector3<T>> {
     let n2 = norm_sq(v);
-    if n2 > tol * tol && n2 > tiny_sq() && real::is_finite(n2) {
+    if normalisable(n2, tol) {
         let n = real::sqrt(n2);
         Some(Vector3::new(v.x / n, v.y / n, v.z / n))
     } else {
@@ -354,12 +361,8 @@ fn round_pair<T: Real>(
     let v = c1 - c2;
     let n2 = norm_sq(&v);
     let core = real::sqrt(n2);
-    // `unit_or_none`'s test, on the square root already taken.
-    let normal = if n2 > tol * tol && n2 > tiny_sq() && real::is_finite(n2) {
-        Vector3::new(v.x / core, v.y / core, v.z / core)
-    } else {
-        fallback()
-    };
+    let normal =
+        if normalisable(n2, tol) { Vector3::new(v.x / core, v.y / core, v.z / core) } else { fallback() };
     Proximity { distance: core - ra - rb, point_a: c1 - normal * ra, point_b: c2 + normal * rb, normal }
 }
 
@@ -389,8 +392,13 @@ fn capsule_capsule_from<T: Real>(a: &Capsule<T>, b: &Capsule<T>, sc: &SegmentClo
 /// segment (`+z` for a zero-length one).
 pub fn capsule_sphere<T: Real>(a: &Capsule<T>, b: &Sphere<T>) -> Proximity<T> {
     let (_, c1) = closest_point_segment(&b.center, &a.a, &a.b);
+    capsule_sphere_from(a, b, &c1)
+}
+
+/// [`capsule_sphere`] from the core point `c1` nearest the sphere's centre.
+fn capsule_sphere_from<T: Real>(a: &Capsule<T>, b: &Sphere<T>, c1: &Vector3<T>) -> Proximity<T> {
     let scale = max(max(max_abs(&a.a), max_abs(&a.b)), max_abs(&b.center));
-    round_pair(&c1, &b.center, a.radius, b.radius, tol_length(scale), || {
+    round_pair(c1, &b.center, a.radius, b.radius, tol_length(scale), || {
         perpendicular(&(a.b - a.a)).unwrap_or_else(unit_z)
     })
 }
@@ -724,7 +732,7 @@ pub fn proximity<T: Real>(a: &Shape<T>, b: &Shape<T>) -> Option<Proximity<T>> {
 /// rounding, so a pair kept by the exact test is never refused by the cheap one.
 pub fn proximity_within<T: Real>(a: &Shape<T>, b: &Shape<T>, limit: T) -> Option<Proximity<T>> {
     let far_cores = |core_squared: T, ra: T, rb: T| {
-        let reach = limit + real::abs(ra) + real::abs(rb);
+        let reach = limit + real::fabs(ra) + real::fabs(rb);
         reach > T::zero() && core_squared > reach * reach * T::of(1.0001)
     };
     let p = match (a, b) {
@@ -740,7 +748,7 @@ pub fn proximity_within<T: Real>(a: &Shape<T>, b: &Shape<T>, limit: T) -> Option
             if far_cores(norm_sq(&(c1 - y.center)), x.radius, y.radius) {
                 return None;
             }
-            capsule_sphere(x, y)
+            capsule_sphere_from(x, y, &c1)
         }
         (Shape::Capsule(x), Shape::Cuboid(y)) => {
             if capsule_beyond_face(x, y, limit) {
