@@ -66,11 +66,10 @@ fn bolt_pick_place_bundle_kinematic_with_the_filter() {
 #[test]
 fn beam_plate_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BeamPlate, Fidelity::Dynamic, 30);
-    // Measured on these 30 seeds: pick-up 100 / 97 %, placement 83 / 33 % (25/30, 10/30: the
-    // right arm's bolt, carried tilted up to 1.3 rad in the dynamic grip, is often dropped or
-    // set down leaning; see the README), no self-collision, no fallback.
+    // Measured on these 30 seeds: pick-up 100 / 97 %, placement 97 / 90 % (29/30, 27/30), no
+    // self-collision, no fallback.
     assert!(t.picked[0] >= 29 && t.picked[1] >= 28, "{t:?}");
-    assert!(t.placed[0] >= 23 && t.placed[1] >= 8, "{t:?}");
+    assert!(t.placed[0] >= 28 && t.placed[1] >= 25, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }
@@ -78,9 +77,9 @@ fn beam_plate_bundle_dynamic_with_the_filter() {
 #[test]
 fn beam_plate_bundle_kinematic_with_the_filter() {
     let t = evaluate(TaskId::BeamPlate, Fidelity::Kinematic, 20);
-    // Measured on these 20 seeds: pick-up 100 / 100 %, placement 100 / 75 % (20/20, 15/20).
+    // Measured on these 20 seeds: pick-up 100 / 100 %, placement 100 / 100 %.
     assert!(t.picked[0] >= 19 && t.picked[1] >= 19, "{t:?}");
-    assert!(t.placed[0] >= 19 && t.placed[1] >= 13, "{t:?}");
+    assert!(t.placed[0] >= 19 && t.placed[1] >= 18, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }

@@ -59,6 +59,10 @@ pub const RETREAT_HEIGHT_M: f32 = 0.10;
 /// Fastest measured joint speed at which an arm at the end of an IK line counts as at rest,
 /// rad/s (a 1 m lever then moves its fingertips under 3 cm/s).
 pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
+/// Fastest turn of task 2's bolt on its place line, rad/s (measured on 30 dynamic seeds: 23
+/// episodes complete, against 16 at 0.75 rad/s and 12 at 1.0; at 0.5 the last placements
+/// already end near the episode's 10 s).
+pub const IK_TURN_SPEED_RAD_S: f32 = 0.5;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -126,11 +130,27 @@ struct IkLine {
 }
 
 impl IkLine {
-    fn new(start: Pose<f32>, goal: Pose<f32>, speed_m_s: f32, dt: f32) -> Self {
+    /// A line at `speed_m_s` (m/s) that also turns the fingertip frame no faster than
+    /// `turn_speed_rad_s` (rad/s) where that is given.
+    fn new(
+        start: Pose<f32>,
+        goal: Pose<f32>,
+        speed_m_s: f32,
+        turn_speed_rad_s: Option<f32>,
+        dt: f32,
+    ) -> Self {
         let length = (goal.translation.vector - start.translation.vector).norm();
         let per_cycle = speed_m_s * dt;
-        let cycles =
-            if per_cycle > 0.0 && length.is_finite() { libm::ceilf(length / per_cycle) } else { 1.0 };
+        let by_length = if per_cycle > 0.0 { length / per_cycle } else { 1.0 };
+        let by_turn = match turn_speed_rad_s {
+            Some(speed) if speed * dt > 0.0 => turn_angle(&start, &goal) / (speed * dt),
+            _ => 0.0,
+        };
+        let cycles = if by_length.is_finite() && by_turn.is_finite() {
+            libm::ceilf(by_length.max(by_turn))
+        } else {
+            1.0
+        };
         let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
         IkLine { start, goal, cycles, done: 0 }
     }
@@ -145,6 +165,29 @@ impl IkLine {
         let settled = arm_qdot.iter().all(|v| v.abs() < SETTLED_JOINT_SPEED_RAD_S);
         self.done >= self.cycles
             && ((arrived && settled) || self.done >= self.cycles.saturating_add(LINE_SETTLE_CYCLES))
+    }
+}
+
+/// The angle of the turn from `a`'s rotation to `b`'s, rad (cos from the trace of the relative
+/// rotation, sin from its skew part: atan2 is accurate at both ends, where acos is not).
+fn turn_angle(a: &Pose<f32>, b: &Pose<f32>) -> f32 {
+    let rel = a.rotation.matrix().transpose() * b.rotation.matrix();
+    let skew = Vector3::new(rel.m32 - rel.m23, rel.m13 - rel.m31, rel.m21 - rel.m12);
+    libm::atan2f(0.5 * skew.norm(), 0.5 * (rel.trace() - 1.0))
+}
+
+/// The smallest turn that stands the axis (z column) of `r_obj` upright, either way up,
+/// whichever is nearer (at most a quarter turn; none when it is already upright).
+fn upright_turn(r_obj: &nalgebra::Rotation3<f32>) -> nalgebra::Rotation3<f32> {
+    let axis = r_obj.matrix().column(2).into_owned();
+    let vertical = if axis.z >= 0.0 { Vector3::z() } else { -Vector3::z() };
+    let normal = axis.cross(&vertical);
+    let sin = normal.norm();
+    if sin > 1e-6 {
+        let angle = libm::atan2f(sin, axis.dot(&vertical));
+        nalgebra::Rotation3::from_matrix_unchecked(marc_ik::pose::rot_axis(&(normal / sin), angle))
+    } else {
+        nalgebra::Rotation3::identity()
     }
 }
 
@@ -765,12 +808,13 @@ impl<'a> Controller<'a> {
             None => return self.line_to(tip, point),
         };
         let goal = Pose::from_parts(nalgebra::Translation3::from(Vector3::from(point)), down);
-        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
+        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, None, self.dt)
     }
 
     /// The IK line that sets the held object down at `target`: the gripper turns so the
     /// object stands upright again (its yaw kept; task 2's plate turned to its place's yaw on
-    /// the beam), and the object's centre, not the fingertip centre, ends on the target.
+    /// the beam, task 2's bolt by the smallest turn, slowly), and the object's centre, not the
+    /// fingertip centre, ends on the target.
     fn place_line(&self, tip: &Pose<f32>, side: Side, frame: &SensorFrame, target: [f32; 3]) -> IkLine {
         let k = match (self.task, side) {
             (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Right) => 1,
@@ -782,20 +826,31 @@ impl<'a> Controller<'a> {
         let r_obj = q.to_rotation_matrix();
         // Task 2's plate is turned to its place's yaw on the beam (training granted the
         // placement only within 0.15 rad of it; measured: plates set down 0.16-0.25 rad off
-        // with their own yaw kept); a bolt keeps its yaw (it is symmetric about its axis).
-        let yaw = match (self.task, side) {
-            (TaskId::BeamPlate, Side::Left) => BEAM_PLATE_TARGET_YAW_RAD,
-            _ => yaw_of(object.rotation),
-        };
-        // Upright either way up, whichever is nearer (a bolt is symmetric; task 3's right
-        // gripper holds it by the end that stood on the table).
-        let upright = if r_obj[(2, 2)] >= 0.0 {
-            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
+        // with their own yaw kept). Task 2's bolt, which its policy carries tilted by 1.0-1.3
+        // rad, takes the smallest turn that stands its axis upright, at most
+        // `IK_TURN_SPEED_RAD_S`: with its yaw kept as well and the turn spread over the short
+        // line, the wrist ran into its speed limits and the bolt ended off its hole or on the
+        // table (measured, dynamic mode, 100 seeds: right placement 30 % → 75 %). Tasks 1 and 3
+        // keep the bolt's yaw at the line's speed (task 1 measured: smallest turn 83 / 79 %,
+        // yaw kept 95 / 95 %, with the turn bounded 94 / 91 % placement).
+        let bolt_on_plate = (self.task, side) == (TaskId::BeamPlate, Side::Right);
+        let correction = if bolt_on_plate {
+            upright_turn(&r_obj)
         } else {
-            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
-                * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI)
+            let yaw = match (self.task, side) {
+                (TaskId::BeamPlate, Side::Left) => BEAM_PLATE_TARGET_YAW_RAD,
+                _ => yaw_of(object.rotation),
+            };
+            // Upright either way up, whichever is nearer (a bolt is symmetric; task 3's right
+            // gripper holds it by the end that stood on the table).
+            let upright = if r_obj[(2, 2)] >= 0.0 {
+                nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
+            } else {
+                nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
+                    * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI)
+            };
+            upright * r_obj.inverse()
         };
-        let correction = upright * r_obj.inverse();
         let p_obj = Vector3::from(object.position);
         let offset = correction * (p_obj - tip.translation.vector);
         let goal_rotation = correction * tip.rotation;
@@ -803,7 +858,8 @@ impl<'a> Controller<'a> {
         // pivots in the grip and tips over once released (measured, dynamic mode).
         let above = Vector3::from(target) + Vector3::z() * PLACE_CLEARANCE_M;
         let goal = Pose::from_parts(nalgebra::Translation3::from(above - offset), goal_rotation);
-        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
+        let turn_speed = bolt_on_plate.then_some(IK_TURN_SPEED_RAD_S);
+        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, turn_speed, self.dt)
     }
 
     /// Task 3: the IK line that takes the right fingertips to `point` on the bolt held by the
@@ -820,13 +876,13 @@ impl<'a> Controller<'a> {
             _ => tip.rotation,
         };
         let goal = Pose::from_parts(nalgebra::Translation3::from(Vector3::from(point)), goal_rotation);
-        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
+        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, None, self.dt)
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {
         let [x, y, z] = to;
         let goal = pose(*from.rotation.matrix(), Vector3::new(x, y, z));
-        IkLine::new(*from, goal, self.phase_params.ik_speed_m_s, self.dt)
+        IkLine::new(*from, goal, self.phase_params.ik_speed_m_s, None, self.dt)
     }
 }
 
@@ -845,5 +901,63 @@ fn outcome_code(o: FilterOutcome) -> u8 {
         FilterOutcome::MaxIterations => 1,
         FilterOutcome::Infeasible => 2,
         FilterOutcome::NonFiniteInput => 3,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rotation(axis: [f32; 3], angle: f32) -> nalgebra::Rotation3<f32> {
+        let k = Vector3::from(axis).normalize();
+        nalgebra::Rotation3::from_matrix_unchecked(marc_ik::pose::rot_axis(&k, angle))
+    }
+
+    #[test]
+    fn upright_turn_stands_the_axis_up_by_the_smallest_turn() {
+        let mut cases = 0;
+        for i in 0..24 {
+            for j in 0..16 {
+                let heading = i as f32 * 0.27;
+                let axis = [libm::cosf(heading), libm::sinf(heading), 0.3 * (j as f32 - 8.0)];
+                let tilted = rotation(axis, 0.2 * j as f32 + 0.05);
+                let turn = upright_turn(&tilted);
+                let z = (turn * tilted).matrix().column(2).into_owned();
+                assert!(z.x.abs() < 1e-5 && z.y.abs() < 1e-5, "{z:?}");
+                // The smallest turn to either way up: the tilt, or half a turn less it.
+                let tilt = libm::acosf(tilted.matrix().m33.clamp(-1.0, 1.0));
+                let smallest = tilt.min(core::f32::consts::PI - tilt);
+                let identity = Pose::identity();
+                let turned = Pose::from_parts(nalgebra::Translation3::identity(), turn);
+                assert!((turn_angle(&identity, &turned) - smallest).abs() < 1e-4, "{i} {j}");
+                cases += 1;
+            }
+        }
+        assert_eq!(cases, 384);
+        assert_eq!(upright_turn(&nalgebra::Rotation3::identity()), nalgebra::Rotation3::identity());
+    }
+
+    #[test]
+    fn turn_angle_is_accurate_near_no_turn_and_half_a_turn() {
+        let identity = Pose::identity();
+        for angle in [1e-4f32, 0.01, 1.0, 3.0, core::f32::consts::PI - 1e-3] {
+            let b = Pose::from_parts(nalgebra::Translation3::identity(), rotation([0.3, -0.5, 0.8], angle));
+            assert!((turn_angle(&identity, &b) - angle).abs() < 1e-5 * angle.max(1.0), "{angle}");
+        }
+    }
+
+    #[test]
+    fn a_bounded_turn_slows_a_short_line() {
+        let dt = 0.01;
+        let start = Pose::identity();
+        let goal =
+            Pose::from_parts(nalgebra::Translation3::new(0.01, 0.0, 0.0), rotation([1.0, 0.0, 0.0], 1.0));
+        // 1 cm at 0.1 m/s: 10 cycles; turning 1 rad at 0.5 rad/s takes 2 s, 200 cycles.
+        assert_eq!(IkLine::new(start, goal, 0.1, None, dt).cycles, 10);
+        let bounded = IkLine::new(start, goal, 0.1, Some(0.5), dt).cycles;
+        assert!((200..=201).contains(&bounded), "{bounded}");
+        // A long line is bound by its length, not its turn.
+        let far = Pose::from_parts(nalgebra::Translation3::new(0.5, 0.0, 0.0), goal.rotation);
+        assert_eq!(IkLine::new(start, far, 0.1, Some(0.5), dt).cycles, 500);
     }
 }
