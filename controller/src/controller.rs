@@ -59,9 +59,9 @@ pub const RETREAT_HEIGHT_M: f32 = 0.10;
 /// Fastest measured joint speed at which an arm at the end of an IK line counts as at rest,
 /// rad/s (a 1 m lever then moves its fingertips under 3 cm/s).
 pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
-/// Fastest turn of task 2's bolt on its place line, rad/s (measured on 30 dynamic seeds: 23
-/// episodes complete, against 16 at 0.75 rad/s and 12 at 1.0; at 0.5 the last placements
-/// already end near the episode's 10 s).
+/// Fastest turn of task 2's bolt on its place line, rad/s. Measured on 30 dynamic seeds with
+/// the bound on both arms' place lines: 23 episodes complete, against 16 at 0.75 rad/s and 12
+/// at 1.0; at 0.5 the last placements already end near the evaluation's 10 s.
 pub const IK_TURN_SPEED_RAD_S: f32 = 0.5;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
