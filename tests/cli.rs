@@ -91,6 +91,34 @@ fn expert_prints_its_table() {
     assert!(stdout.contains("| bolt-pick-place | 100% |"), "{stdout}");
 }
 
+/// The number of images in a GIF, walking its blocks (header, global table, extensions and
+/// images with their sub-blocks) up to the trailer.
+fn gif_frames(b: &[u8]) -> usize {
+    let skip_sub_blocks = |mut at: usize| {
+        while b[at] != 0 {
+            at += 1 + usize::from(b[at]);
+        }
+        at + 1
+    };
+    let mut at = 13 + if b[10] & 0x80 != 0 { 3 * (2 << (b[10] & 7)) } else { 0 };
+    let mut images = 0;
+    loop {
+        match b[at] {
+            0x21 => at = skip_sub_blocks(at + 2),
+            0x2C => {
+                assert_eq!(b[at + 9] & 0x80, 0, "no local colour table");
+                images += 1;
+                at = skip_sub_blocks(at + 11);
+            }
+            0x3B => {
+                assert_eq!(at + 1, b.len(), "the trailer ends the file");
+                return images;
+            }
+            other => panic!("block 0x{other:02x} at {at}"),
+        }
+    }
+}
+
 #[test]
 fn eval_renders_pictures_of_the_first_episode() {
     let dir = std::env::temp_dir().join(format!("marc-cli-eval-render-{}", std::process::id()));
@@ -111,15 +139,28 @@ fn eval_renders_pictures_of_the_first_episode() {
     ];
     let (ok, out, err) = marc(&args);
     assert!(ok, "{err}");
-    let pictures: Vec<_> = std::fs::read_dir(&dir).expect("render folder").flatten().collect();
+    let files: Vec<_> = std::fs::read_dir(&dir).expect("render folder").flatten().map(|e| e.path()).collect();
+    let pictures: Vec<_> = files.iter().filter(|p| p.extension().is_some_and(|e| e == "png")).collect();
     assert!(!pictures.is_empty(), "{out}");
+    for p in &pictures {
+        let bytes = std::fs::read(p).expect("picture");
+        assert_eq!(bytes.get(..4), Some(&b"\x89PNG"[..]), "{p:?}");
+    }
+    // The animation of them, next to them: the pictures and the episode's last state.
+    let gif_path = dir.join("bolt-pick-place.gif");
+    assert_eq!(files.len(), pictures.len() + 1, "{files:?}");
+    let gif = std::fs::read(&gif_path).expect("animation");
+    assert_eq!(gif.get(..6), Some(&b"GIF89a"[..]));
+    assert_eq!(gif.last(), Some(&0x3B));
+    let frames = gif_frames(&gif);
+    assert!(frames == pictures.len() || frames == pictures.len() + 1, "{frames} frames");
     assert!(
-        out.contains(&format!("wrote {} pictures of bolt-pick-place, seed 1000000", pictures.len())),
+        out.contains(&format!(
+            "wrote {} pictures of bolt-pick-place, seed 1000000, to {d} and an animation of {frames} frames, {}",
+            pictures.len(),
+            gif_path.display()
+        )),
         "{out}"
     );
-    for p in &pictures {
-        let bytes = std::fs::read(p.path()).expect("picture");
-        assert_eq!(bytes.get(..4), Some(&b"\x89PNG"[..]), "{:?}", p.path());
-    }
     let _ = std::fs::remove_dir_all(&dir);
 }

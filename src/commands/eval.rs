@@ -1,6 +1,8 @@
 //! `marc eval`: the paper's Table 3 with the controller in the loop.
 
-use std::path::PathBuf;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Args;
@@ -9,8 +11,8 @@ use marc_controller::task::TaskId;
 use marc_sim::env::TaskEnv;
 use marc_sim::eval::{ControllerStats, run_episode_observed};
 use marc_sim::picture::world_drawing;
-use marc_sim::render::{RenderOptions, render, write_png};
-use marc_sim::world::Fidelity;
+use marc_sim::render::{GifWriter, Image, RenderOptions, gif_palette, render, write_png};
+use marc_sim::world::{CONTROL_DT_S, Fidelity, World};
 
 /// `marc eval`.
 #[derive(Debug, Args)]
@@ -37,7 +39,10 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 10.0)]
     max_time: f64,
     /// Write pictures (top and side view, PNG) of each task's first episode into this folder,
-    /// one every --render-every seconds of simulated time, like the paper's Fig. 5-8.
+    /// one every --render-every seconds of simulated time, like the paper's Fig. 5-8, and an
+    /// animated GIF of them, DIR/TASK.gif: in simulated time (the delay of a frame is the
+    /// time to the next), the episode's last state added and held 2 s, looping forever;
+    /// colours mapped to a 256-colour palette of the scene's colours and their shades.
     #[arg(long)]
     render: Option<PathBuf>,
     /// Simulated time between two pictures of --render, s.
@@ -46,6 +51,66 @@ pub struct EvalArgs {
     /// Write the table as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+}
+
+/// How long the animation holds the episode's last state, hundredths of a second.
+const GIF_HOLD_CS: u16 = 200;
+
+/// The GIF of an episode's pictures. A frame is written when the next one arrives, so its delay
+/// is the simulated time between them.
+struct Animation {
+    path: PathBuf,
+    gif: GifWriter<BufWriter<File>>,
+    /// The last frame so far: its palette indices and control cycle.
+    pending: Option<(Vec<u8>, u32)>,
+}
+
+impl Animation {
+    /// Starts `path` with a palette for the scene of `world` (its colours do not change during
+    /// the episode) at the size of `first`.
+    fn create(path: &Path, world: &World, first: &Image, options: &RenderOptions) -> Result<Self, String> {
+        let fail = |e: std::io::Error| format!("{}: {e}", path.display());
+        let palette = gif_palette(&world_drawing(world, ""), options);
+        let file = BufWriter::new(File::create(path).map_err(fail)?);
+        let gif = GifWriter::new(file, first.width, first.height, palette, 0).map_err(fail)?;
+        Ok(Self { path: path.to_path_buf(), gif, pending: None })
+    }
+
+    /// Hundredths of a second of `cycles` control cycles (at least 2: viewers slow shorter
+    /// delays down).
+    fn delay_cs(cycles: u32) -> u16 {
+        (f64::from(cycles) * CONTROL_DT_S * 100.0).round().clamp(2.0, 65535.0) as u16
+    }
+
+    /// Adds the picture of control cycle `cycle`.
+    fn push(&mut self, image: &Image, cycle: u32) -> Result<(), String> {
+        if self.pending.as_ref().is_some_and(|(_, c)| *c == cycle) {
+            return Ok(());
+        }
+        let indices = self.gif.quantise(image);
+        if let Some((previous, at)) = self.pending.replace((indices, cycle)) {
+            let delay = Self::delay_cs(cycle.saturating_sub(at));
+            self.gif.write_indexed(&previous, delay).map_err(|e| format!("{}: {e}", self.path.display()))?;
+        }
+        Ok(())
+    }
+
+    /// The cycle of the last frame so far.
+    fn last_cycle(&self) -> Option<u32> {
+        self.pending.as_ref().map(|(_, c)| *c)
+    }
+
+    /// Writes the last frame (held [`GIF_HOLD_CS`]) and the trailer; returns the frame count.
+    fn finish(mut self, every: u32) -> Result<u32, String> {
+        let fail = |e: std::io::Error| format!("{}: {e}", self.path.display());
+        if let Some((last, _)) = self.pending.take() {
+            let delay = Self::delay_cs(every).saturating_add(GIF_HOLD_CS);
+            self.gif.write_indexed(&last, delay).map_err(fail)?;
+        }
+        let frames = self.gif.frames();
+        self.gif.finish().map_err(fail)?;
+        Ok(frames)
+    }
 }
 
 /// The shipped bundle of a task.
@@ -106,18 +171,32 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             let seed = args.seed + k;
             env.reset(seed);
             let (mut pictures, mut failed) = (0u32, None::<String>);
-            let picture = |world: &marc_sim::world::World, cycle: u32| {
+            let mut animation: Option<Animation> = None;
+            let options = RenderOptions::default();
+            let title = |world: &World| {
+                format!("{task}, seed {seed}, t = {:.1} s ({}, controller)", world.time_s(), args.mode)
+            };
+            let picture = |world: &World, cycle: u32| {
                 let Some(dir) = args.render.as_ref().filter(|_| k == 0) else { return };
                 if !cycle.is_multiple_of(every) || failed.is_some() {
                     return;
                 }
-                let title =
-                    format!("{task}, seed {seed}, t = {:.1} s ({}, controller)", world.time_s(), args.mode);
-                let image = render(&world_drawing(world, &title), &RenderOptions::default());
+                let image = render(&world_drawing(world, &title(world)), &options);
                 let path = dir.join(format!("{task}-seed{seed}-{cycle:05}.png"));
-                match write_png(&image, &path) {
-                    Ok(()) => pictures += 1,
-                    Err(e) => failed = Some(format!("{}: {e}", path.display())),
+                let gif = match animation.take() {
+                    Some(a) => Ok(a),
+                    None => Animation::create(&dir.join(format!("{task}.gif")), world, &image, &options),
+                };
+                let written = write_png(&image, &path)
+                    .map_err(|e| format!("{}: {e}", path.display()))
+                    .and(gif)
+                    .and_then(|mut a| a.push(&image, cycle).map(|()| a));
+                match written {
+                    Ok(a) => {
+                        pictures += 1;
+                        animation = Some(a);
+                    }
+                    Err(e) => failed = Some(e),
                 }
             };
             let (o, s) = run_episode_observed(env.world_mut(), &mut controller, args.max_time, picture);
@@ -125,7 +204,20 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
                 return Err(e);
             }
             if let (Some(dir), 0) = (&args.render, k) {
-                println!("wrote {pictures} pictures of {task}, seed {seed}, to {}", dir.display());
+                let mut line =
+                    format!("wrote {pictures} pictures of {task}, seed {seed}, to {}", dir.display());
+                if let Some(mut a) = animation {
+                    // The episode's last state, where it fell between two pictures.
+                    let end = s.cycles as u32;
+                    if a.last_cycle() != Some(end) {
+                        let world = env.world();
+                        a.push(&render(&world_drawing(world, &title(world)), &options), end)?;
+                    }
+                    let path = a.path.clone();
+                    let frames = a.finish(every)?;
+                    line += &format!(" and an animation of {frames} frames, {}", path.display());
+                }
+                println!("{line}");
             }
             totals.merge(&s);
             for a in 0..2 {

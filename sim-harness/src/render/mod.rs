@@ -10,13 +10,20 @@
 //! outlines (silhouettes only, so the solid inside stays visible), segments and markers, all on
 //! top. A faint 0.1 m grid (stronger every metre) and a scale bar give the size.
 //! [`render`] puts the top and side views side by side under a title strip;
-//! [`encode_png`] / [`write_png`] turn an [`Image`] into a PNG without any dependency.
+//! [`encode_png`] / [`write_png`] turn an [`Image`] into a PNG without any dependency, and
+//! [`GifWriter`] / [`encode_gif`] (module [`gif`]) a sequence of them into an animated GIF89a
+//! (looping, a delay per frame, LZW of our own). GIF holds at most 256 colours and the shading
+//! blends, so frames are mapped to a fixed palette: [`gif_palette`] gives one per drawing that
+//! holds the flat colours (background, grid, text, outlines, markers, segments) exactly and
+//! each solid's colour in a ramp of its shades, so a shaded face is off by a few levels at
+//! most; every frame of an animation uses the one palette.
 //!
 //! Rendering is deterministic (plain `f64` arithmetic, one thread, no clock) and never panics:
 //! items with non-finite or absurd poses or sizes are skipped, sizes and scales are clamped.
 
 pub mod curves;
 mod font;
+pub mod gif;
 mod png;
 mod raster;
 
@@ -25,6 +32,7 @@ use nalgebra::Point3;
 
 use crate::robot::Geometry;
 
+pub use gif::{GifWriter, Palette, encode_gif};
 pub use png::{encode_png, write_png};
 
 /// Largest image side produced or encoded, px: beyond it a picture stops being useful and its
@@ -211,6 +219,16 @@ pub fn render_view(drawing: &Drawing, view: View, options: &RenderOptions) -> Im
 /// than [`MAX_SIDE_PX`] a side (the views shrink to fit).
 pub fn render(drawing: &Drawing, options: &RenderOptions) -> Image {
     raster::render(drawing, options)
+}
+
+/// A GIF palette for pictures of `drawing` drawn with `options`: the flat colours exactly
+/// (background and the greys derived from it, then outline, segment and marker colours in
+/// drawing order), then per solid colour (first-appearance order) an even ramp of its lit
+/// shades and a shorter one of its rim shades, sharing the rest of the 256 entries. Frames of
+/// the same scene (the same colours) map onto it closely; any other colour goes to its nearest
+/// entry. Depends only on the drawing's colours and the background.
+pub fn gif_palette(drawing: &Drawing, options: &RenderOptions) -> Palette {
+    raster::gif_palette(drawing, options)
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@ use marc_ik::Pose;
 use nalgebra::{Matrix3, Vector3};
 
 use super::font::{self, ADVANCE, GLYPH_H, GLYPH_W, LINE_H};
+use super::gif::{MAX_COLORS, Palette};
 use super::{Drawing, Image, Item, MAX_SIDE_PX, MIN_VIEW_SIDE_PX, RenderOptions, Rgb, View};
 use crate::robot::Geometry;
 
@@ -476,6 +477,66 @@ fn fit(prims: &[Prim], options: &RenderOptions, width: u32, height: u32) -> (Vec
     // x is horizontal in both views, y and z vertical in one each: one scale fits both.
     let scale = preferred.min(avail_w / extent.x).min(avail_h / extent.y).min(avail_h / extent.z);
     (centre, scale.clamp(MIN_PIXELS_PER_METRE, MAX_PIXELS_PER_METRE))
+}
+
+/// See [`super::gif_palette`].
+pub(crate) fn gif_palette(drawing: &Drawing, options: &RenderOptions) -> Palette {
+    let background = options.background;
+    let ink = ink_for(background);
+    // The flat colours: the background, text, grid, ground line, labels and view frames, then
+    // outlines, segments and markers.
+    let mut flat = vec![background, ink];
+    flat.extend([0.07, 0.16, 0.3, 0.45, 0.5].map(|t| blend(background, ink, t)));
+    let mut solids: Vec<Rgb> = Vec::new();
+    for item in &drawing.items {
+        match item {
+            Item::Solid { color, .. } => {
+                if !solids.contains(color) {
+                    solids.push(*color);
+                }
+            }
+            Item::Outline { color, .. } | Item::Marker { color, .. } | Item::Segment { color, .. } => {
+                flat.push(*color);
+            }
+        }
+    }
+    let mut colors = Palette::new(&flat).colors().to_vec();
+    // Faces square to the world axes (tables, the base, most boxes) get one of a few shades
+    // in either view: those exactly, and their rims.
+    let mut face_shades: Vec<f64> = Vec::new();
+    for view in [View::Top, View::Side] {
+        let light = Camera::new(view, Vector3::zeros(), 1.0, MIN_VIEW_SIDE_PX, MIN_VIEW_SIDE_PX).light();
+        for axis in [Vector3::x(), Vector3::y(), Vector3::z()] {
+            for normal in [axis, -axis] {
+                let f = AMBIENT + (1.0 - AMBIENT) * normal.dot(&light).max(0.0);
+                if !face_shades.contains(&f) {
+                    face_shades.push(f);
+                }
+            }
+        }
+    }
+    let exact: Vec<Rgb> = solids
+        .iter()
+        .flat_map(|&c| face_shades.iter().map(move |&f| scaled(c, f)))
+        .flat_map(|shade| [shade, scaled(shade, RIM_SHADE)])
+        .collect();
+    colors = Palette::new(&[colors, exact].concat()).colors().to_vec();
+    // The rest: per solid colour, an even ramp of lit shades (AMBIENT to full) and a shorter
+    // one of rim shades.
+    let room = MAX_COLORS.saturating_sub(colors.len());
+    let per = if solids.is_empty() { 0 } else { (room / solids.len()).min(64) };
+    if per >= 2 {
+        let rims = per / 4;
+        let lit = per - rims;
+        let ramp = |n: usize, lo: f64, hi: f64| {
+            (0..n).map(move |k| if n == 1 { hi } else { lo + (hi - lo) * k as f64 / (n - 1) as f64 })
+        };
+        for &c in &solids {
+            colors.extend(ramp(lit, AMBIENT, 1.0).map(|f| scaled(c, f)));
+            colors.extend(ramp(rims, AMBIENT * RIM_SHADE, RIM_SHADE).map(|f| scaled(c, f)));
+        }
+    }
+    Palette::new(&colors)
 }
 
 /// See [`super::render_view`].

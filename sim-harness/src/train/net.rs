@@ -138,56 +138,151 @@ pub fn forward(shape: &MlpShape, p: &[f32], x: &[f32], n: usize, acts: &mut Acti
 
 /// Adds the gradient of `Σ_s d_out[s] · out[s]` with respect to the parameters to `grad`
 /// (samples in order, then units in order: a fixed summation order).
+///
+/// The inner loops run over zipped row slices rather than indices: the same operations on each
+/// element in the same order (so the same bits), without a bounds check per element, which
+/// lets the compiler vectorise them (element-wise, so lanes never mix sums).
 pub fn backward(shape: &MlpShape, p: &[f32], acts: &Activations, d_out: &[f32], grad: &mut [f32]) {
     let o = shape.offsets();
     let (i, h, k) = (shape.input, shape.hidden, shape.output);
     let mut d2 = vec![0.0f32; h];
     let mut d1 = vec![0.0f32; h];
+    let (g_w1, rest) = grad[o.w1..o.end].split_at_mut(o.b1 - o.w1);
+    let (g_b1, rest) = rest.split_at_mut(o.w2 - o.b1);
+    let (g_w2, rest) = rest.split_at_mut(o.b2 - o.w2);
+    let (g_b2, rest) = rest.split_at_mut(o.w3 - o.b2);
+    let (g_w3, g_b3) = rest.split_at_mut(o.b3 - o.w3);
+    let (p_w2, p_w3) = (&p[o.w2..o.b2], &p[o.w3..o.b3]);
     for s in 0..acts.n {
         let x = &acts.x[s * i..(s + 1) * i];
         let h1 = &acts.h1[s * h..(s + 1) * h];
         let h2 = &acts.h2[s * h..(s + 1) * h];
         let g = &d_out[s * k..(s + 1) * k];
         d2.iter_mut().for_each(|v| *v = 0.0);
-        for m in 0..k {
-            let gm = g[m];
+        for (((&gm, gb), g_row), p_row) in g
+            .iter()
+            .zip(g_b3.iter_mut())
+            .zip(g_w3.chunks_exact_mut(h.max(1)))
+            .zip(p_w3.chunks_exact(h.max(1)))
+        {
             if gm == 0.0 {
                 continue;
             }
-            grad[o.b3 + m] += gm;
-            let row = o.w3 + m * h;
-            for j in 0..h {
-                grad[row + j] += gm * h2[j];
-                d2[j] += p[row + j] * gm;
+            *gb += gm;
+            for (((gw, &hj), dj), &pw) in g_row.iter_mut().zip(h2).zip(d2.iter_mut()).zip(p_row) {
+                *gw += gm * hj;
+                *dj += pw * gm;
             }
         }
-        for j in 0..h {
-            d2[j] *= 1.0 - h2[j] * h2[j];
+        for (dj, &hj) in d2.iter_mut().zip(h2) {
+            *dj *= 1.0 - hj * hj;
         }
         d1.iter_mut().for_each(|v| *v = 0.0);
-        for j in 0..h {
-            let gj = d2[j];
-            grad[o.b2 + j] += gj;
-            let row = o.w2 + j * h;
-            for c in 0..h {
-                grad[row + c] += gj * h1[c];
-                d1[c] += p[row + c] * gj;
+        for (((&gj, gb), g_row), p_row) in d2
+            .iter()
+            .zip(g_b2.iter_mut())
+            .zip(g_w2.chunks_exact_mut(h.max(1)))
+            .zip(p_w2.chunks_exact(h.max(1)))
+        {
+            *gb += gj;
+            for (((gw, &hc), dc), &pw) in g_row.iter_mut().zip(h1).zip(d1.iter_mut()).zip(p_row) {
+                *gw += gj * hc;
+                *dc += pw * gj;
             }
         }
-        for j in 0..h {
-            let gj = d1[j] * (1.0 - h1[j] * h1[j]);
-            grad[o.b1 + j] += gj;
-            let row = o.w1 + j * i;
-            for c in 0..i {
-                grad[row + c] += gj * x[c];
+        for (((&dj, &hj), gb), g_row) in
+            d1.iter().zip(h1).zip(g_b1.iter_mut()).zip(g_w1.chunks_exact_mut(i.max(1)))
+        {
+            let gj = dj * (1.0 - hj * hj);
+            *gb += gj;
+            for (gw, &xc) in g_row.iter_mut().zip(x) {
+                *gw += gj * xc;
             }
         }
     }
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// The backward pass as first written, with indexed loops: [`backward`] must give its bits.
+    pub(crate) fn backward_by_index(
+        shape: &MlpShape,
+        p: &[f32],
+        acts: &Activations,
+        d_out: &[f32],
+        grad: &mut [f32],
+    ) {
+        let o = shape.offsets();
+        let (i, h, k) = (shape.input, shape.hidden, shape.output);
+        let mut d2 = vec![0.0f32; h];
+        let mut d1 = vec![0.0f32; h];
+        for s in 0..acts.n {
+            let x = &acts.x[s * i..(s + 1) * i];
+            let h1 = &acts.h1[s * h..(s + 1) * h];
+            let h2 = &acts.h2[s * h..(s + 1) * h];
+            let g = &d_out[s * k..(s + 1) * k];
+            d2.iter_mut().for_each(|v| *v = 0.0);
+            for m in 0..k {
+                let gm = g[m];
+                if gm == 0.0 {
+                    continue;
+                }
+                grad[o.b3 + m] += gm;
+                let row = o.w3 + m * h;
+                for j in 0..h {
+                    grad[row + j] += gm * h2[j];
+                    d2[j] += p[row + j] * gm;
+                }
+            }
+            for j in 0..h {
+                d2[j] *= 1.0 - h2[j] * h2[j];
+            }
+            d1.iter_mut().for_each(|v| *v = 0.0);
+            for j in 0..h {
+                let gj = d2[j];
+                grad[o.b2 + j] += gj;
+                let row = o.w2 + j * h;
+                for c in 0..h {
+                    grad[row + c] += gj * h1[c];
+                    d1[c] += p[row + c] * gj;
+                }
+            }
+            for j in 0..h {
+                let gj = d1[j] * (1.0 - h1[j] * h1[j]);
+                grad[o.b1 + j] += gj;
+                let row = o.w1 + j * i;
+                for c in 0..i {
+                    grad[row + c] += gj * x[c];
+                }
+            }
+        }
+    }
+
+    /// The sliced backward pass adds exactly what the indexed one adds, on top of a non-zero
+    /// gradient, with some output gradients zero (the skipped rows) and odd sizes.
+    #[test]
+    fn backward_equals_the_indexed_loops_bit_for_bit() {
+        for (input, hidden, output) in [(64, 64, 7), (5, 3, 1), (9, 13, 8)] {
+            let shape = MlpShape { input, hidden, output };
+            let mut rng = Rng::new(21);
+            let p: Vec<f32> =
+                shape.init(&mut rng, 0.5).iter().map(|v| v + (0.05 * rng.normal()) as f32).collect();
+            let n = 37;
+            let x: Vec<f32> = (0..n * input).map(|_| rng.normal() as f32).collect();
+            let d_out: Vec<f32> =
+                (0..n * output).map(|k| if k % 5 == 2 { 0.0 } else { rng.normal() as f32 }).collect();
+            let mut acts = Activations::default();
+            forward(&shape, &p, &x, n, &mut acts);
+            let start: Vec<f32> = (0..shape.param_count()).map(|_| rng.normal() as f32).collect();
+            let (mut a, mut b) = (start.clone(), start);
+            backward(&shape, &p, &acts, &d_out, &mut a);
+            backward_by_index(&shape, &p, &acts, &d_out, &mut b);
+            let bits = |v: &[f32]| v.iter().map(|g| g.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "{input}-{hidden}-{output}");
+        }
+    }
 
     /// Central finite differences in f64 of `loss(p) = Σ w·out` against the analytic gradient.
     #[test]

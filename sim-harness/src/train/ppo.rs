@@ -70,26 +70,50 @@ pub fn surrogate(
     log_std: &[f32],
     clip: f32,
 ) -> SurrogateGrad {
+    let k = u.len();
+    let mut d_mean = vec![0.0f32; k];
+    let mut d_log_std = vec![0.0f32; k];
+    let (loss, ratio, clipped) =
+        surrogate_into(u, old_log_prob, advantage, mean, log_std, clip, &mut d_mean, &mut d_log_std);
+    SurrogateGrad { loss, d_mean, d_log_std, ratio, clipped }
+}
+
+/// [`surrogate`] without allocating (the trainer's per-sample loop): writes ∂loss/∂mean and
+/// ∂loss/∂log_std into `d_mean` and `d_log_std` (`u.len()` each; zeros where the clip is
+/// active) and returns the loss, the ratio and whether the clip was active.
+#[allow(clippy::too_many_arguments)]
+pub fn surrogate_into(
+    u: &[f32],
+    old_log_prob: f32,
+    advantage: f32,
+    mean: &[f32],
+    log_std: &[f32],
+    clip: f32,
+    d_mean: &mut [f32],
+    d_log_std: &mut [f32],
+) -> (f32, f32, bool) {
     let lp = log_prob(u, mean, log_std);
     let ratio = (lp - old_log_prob).exp();
     let unclipped = ratio * advantage;
     let clipped_ratio = ratio.clamp(1.0 - clip, 1.0 + clip);
     let clipped_obj = clipped_ratio * advantage;
     let (objective, clipped) = if clipped_obj < unclipped { (clipped_obj, true) } else { (unclipped, false) };
-    let k = u.len();
-    let mut d_mean = vec![0.0f32; k];
-    let mut d_log_std = vec![0.0f32; k];
-    if !clipped {
+    if clipped {
+        d_mean.iter_mut().for_each(|g| *g = 0.0);
+        d_log_std.iter_mut().for_each(|g| *g = 0.0);
+    } else {
         // ∂(r A)/∂θ = r A ∂lp/∂θ; the loss is its negative.
         let g = -ratio * advantage;
-        for j in 0..k {
-            let sigma = log_std[j].exp();
-            let z = (u[j] - mean[j]) / sigma;
-            d_mean[j] = g * z / sigma;
-            d_log_std[j] = g * (z * z - 1.0);
+        for ((((dm, dl), &uj), &mj), &ls) in
+            d_mean.iter_mut().zip(d_log_std.iter_mut()).zip(u).zip(mean).zip(log_std)
+        {
+            let sigma = ls.exp();
+            let z = (uj - mj) / sigma;
+            *dm = g * z / sigma;
+            *dl = g * (z * z - 1.0);
         }
     }
-    SurrogateGrad { loss: -objective, d_mean, d_log_std, ratio, clipped }
+    (-objective, ratio, clipped)
 }
 
 /// Mean and standard deviation normalisation of advantages (σ floored at 1e-8).
