@@ -59,6 +59,12 @@ pub const RETREAT_HEIGHT_M: f32 = 0.10;
 /// Fastest measured joint speed at which an arm at the end of an IK line counts as at rest,
 /// rad/s (a 1 m lever then moves its fingertips under 3 cm/s).
 pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
+/// Task 4: how far above its handle bar a gripper first goes, turned straight down across the
+/// bar, before it descends onto the bar, m.
+pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.06;
+/// Task 4: the joint-space move to the pre-grasp pose runs each joint at most at this fraction
+/// of its speed limit.
+pub const BOX_PREGRASP_SPEED_FRACTION: f32 = 0.5;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -123,6 +129,12 @@ struct IkLine {
     cycles: u32,
     /// Cycles done.
     done: u32,
+    /// A joint-space move instead of a Cartesian line: the joints go from the first
+    /// configuration to the second (whose fingertip pose is `goal`) in `cycles` equal steps.
+    joints: Option<([f32; ARM_DOF], [f32; ARM_DOF])>,
+    /// A pre-grasp move (task 4): once it has arrived it is followed by the straight line to
+    /// this pose; the grasp itself is not done yet.
+    then: Option<Pose<f32>>,
 }
 
 impl IkLine {
@@ -132,7 +144,30 @@ impl IkLine {
         let cycles =
             if per_cycle > 0.0 && length.is_finite() { libm::ceilf(length / per_cycle) } else { 1.0 };
         let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
-        IkLine { start, goal, cycles, done: 0 }
+        IkLine { start, goal, cycles, done: 0, joints: None, then: None }
+    }
+
+    /// A joint-space move from `q0` to `q1` (fingertips from `start` to `goal`), each joint at
+    /// most at `fraction` of its speed limit `vmax`.
+    fn joint_move(
+        start: Pose<f32>,
+        goal: Pose<f32>,
+        q0: [f32; ARM_DOF],
+        q1: [f32; ARM_DOF],
+        vmax: &[f32; ARM_DOF],
+        fraction: f32,
+        dt: f32,
+    ) -> Self {
+        let mut longest = 0.0f32;
+        for ((&a, &b), &v) in q0.iter().zip(q1.iter()).zip(vmax.iter()) {
+            let per_cycle = v * fraction * dt;
+            if per_cycle > 0.0 {
+                longest = longest.max(libm::fabsf(b - a) / per_cycle);
+            }
+        }
+        let cycles = libm::ceilf(longest);
+        let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
+        IkLine { start, goal, cycles, done: 0, joints: Some((q0, q1)), then: None }
     }
 
     /// The reference has reached the goal and the fingertips have followed it there (within
@@ -141,6 +176,11 @@ impl IkLine {
     /// filter that slows the arm must not end the line (and open the gripper) short of its
     /// goal, and a gripper that opens on the move throws what it held.
     fn finished(&self, tip: &Vector3<f32>, arm_qdot: &[f32; ARM_DOF], tolerance: f32) -> bool {
+        self.then.is_none() && self.arrived(tip, arm_qdot, tolerance)
+    }
+
+    /// [`Self::finished`] for any move, a pre-grasp move included.
+    fn arrived(&self, tip: &Vector3<f32>, arm_qdot: &[f32; ARM_DOF], tolerance: f32) -> bool {
         let arrived = (tip - self.goal.translation.vector).norm() < 0.5 * tolerance;
         let settled = arm_qdot.iter().all(|v| v.abs() < SETTLED_JOINT_SPEED_RAD_S);
         self.done >= self.cycles
@@ -366,6 +406,16 @@ impl<'a> Controller<'a> {
                 p.handover_distance_m,
                 p.alignment_tolerance_m,
             );
+            if self.task == TaskId::BoxTransport {
+                // Task 4 as training grants it: the fingertips within the hand-over distance
+                // of the handle, and the pre-grasp and grasp poses within the limits (no
+                // alignment: training grants the lift without it, and measured, policies
+                // waiting for it hovered at the handles and knocked the box away).
+                let near = distance(&[tip.x, tip.y, tip.z], &object) < p.handover_distance_m;
+                *side.of_mut(&mut may_start) =
+                    near && self.box_pregrasp(tip_pose, side, frame, object, side.of(&frame.arm_q)).is_some();
+                continue;
+            }
             if ready {
                 let line = if self.task == TaskId::BoltHandover && side == Side::Right {
                     self.receive_line(tip_pose, frame, object)
@@ -377,6 +427,29 @@ impl<'a> Controller<'a> {
                     .solve_nearest(&line.goal, ToolFrame::Fingertips, side.of(&frame.arm_q))
                     .is_ok_and(|sol| sol.within_limits);
                 *side.of_mut(&mut may_start) = reachable;
+            }
+        }
+        // Task 4: both arms start their grasps together (training grants the lift when both
+        // fingertips are near their handles at once; the base stops as soon as one arm
+        // leaves Approach).
+        if self.task == TaskId::BoxTransport {
+            let both = may_start.iter().all(|&m| m);
+            may_start = [both; 2];
+        }
+        // Task 4: a pre-grasp move that has arrived above its bar hands over to the straight
+        // descent onto the bar.
+        for side in Side::ALL {
+            let tol = self.phase_params.place_tolerance_m;
+            let (speed, dt) = (self.phase_params.ik_speed_m_s, self.dt);
+            let tip_pose = side.of(&tips);
+            let qdot = side.of(&frame.arm_qdot);
+            let st = side.of_mut(&mut self.state);
+            if let Some(line) = st.line
+                && st.phase == Phase::Grasp
+                && let Some(goal) = line.then
+                && line.arrived(&tip_pose.translation.vector, qdot, tol)
+            {
+                st.line = Some(IkLine::new(*tip_pose, goal, speed, dt));
             }
         }
         // Phase machine: events from this frame, transitions from the phases as they were.
@@ -405,6 +478,10 @@ impl<'a> Controller<'a> {
             let next = next_phase(self.task, side, st.phase, &events);
             if next != st.phase {
                 let line = match next {
+                    Phase::Grasp if self.task == TaskId::BoxTransport => Some(
+                        self.box_pregrasp(tip_pose, side, frame, object, side.of(&frame.arm_q))
+                            .unwrap_or_else(|| self.grasp_line(tip_pose, side, frame, object)),
+                    ),
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
                     Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
                     Phase::Place => Some(self.place_line(tip_pose, side, frame, target)),
@@ -489,6 +566,12 @@ impl<'a> Controller<'a> {
                     line.done += 1;
                 }
                 let s = line.done.min(line.cycles) as f32 / line.cycles as f32;
+                if let Some((q0, q1)) = line.joints {
+                    for (((v, &a), &b), &q) in proposal.iter_mut().zip(q0.iter()).zip(q1.iter()).zip(q_now.iter()) {
+                        *v = (a + (b - a) * s - q) / dt;
+                    }
+                    continue;
+                }
                 let goal = marc_ik::path::interpolate_pose(&line.start, &line.goal, s);
                 match side.of(self.filter.arms()).solve_nearest(&goal, ToolFrame::Fingertips, q_now) {
                     Ok(sol) if sol.within_limits => {
@@ -545,7 +628,10 @@ impl<'a> Controller<'a> {
             // phases bring the gripper onto an object or set one down; while it holds one, the
             // object's own capsule (which the fingers close around) keeps the margin instead.
             gripper_touches_obstacles: self.state.map(|s| {
-                matches!(
+                // Task 4's pre-grasp move keeps the gripper clear of the box; the descent may
+                // touch it.
+                let pregrasp = s.line.is_some_and(|l| l.then.is_some());
+                !pregrasp && matches!(
                     s.phase,
                     Phase::Grasp | Phase::Place | Phase::Release | Phase::Receive | Phase::Retreat
                 ) || s.phase.holds()
@@ -821,6 +907,40 @@ impl<'a> Controller<'a> {
         };
         let goal = Pose::from_parts(nalgebra::Translation3::from(Vector3::from(point)), goal_rotation);
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
+    }
+
+    /// Task 4: the joint-space move of arm `side` (at `q`, fingertips at `tip`) to the
+    /// pre-grasp pose [`BOX_PREGRASP_HEIGHT_M`] above the handle bar at `point`, turned as
+    /// [`Self::grasp_line`] turns it, followed by the straight descent onto the bar; `None`
+    /// when either pose is outside the joint limits. A joint-space move, not a Cartesian line:
+    /// a policy's gripper arrives near the bar tilted and turned, and the line turning it
+    /// straight down passes wrist configurations out of reach (measured: grasp lines failing
+    /// their IK on the first cycle, or following a flipped wrist 15 cm away from the bar).
+    fn box_pregrasp(
+        &self,
+        tip: &Pose<f32>,
+        side: Side,
+        frame: &SensorFrame,
+        point: [f32; 3],
+        q: &[f32; ARM_DOF],
+    ) -> Option<IkLine> {
+        let arm = side.of(self.filter.arms());
+        let goal = self.grasp_line(tip, side, frame, point).goal;
+        let mut pre = goal;
+        pre.translation.vector.z += BOX_PREGRASP_HEIGHT_M;
+        let q_pre = arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
+        arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?;
+        let mut line = IkLine::joint_move(
+            *tip,
+            pre,
+            *q,
+            q_pre,
+            arm.speed_limits(),
+            BOX_PREGRASP_SPEED_FRACTION,
+            self.dt,
+        );
+        line.then = Some(goal);
+        Some(line)
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {

@@ -8,10 +8,12 @@ use std::time::Instant;
 
 use marc_controller::frames::{FRAME_OBSTACLES, ObstacleBox, WirePose};
 use marc_controller::task::observation::quaternion_of;
+use marc_controller::task::TaskId;
 use marc_controller::{CommandFrame, Controller, Faults, SensorFrame};
 use marc_ik::ARM_DOF;
 
 use crate::outcome::{EpisodeOutcome, Monitor};
+use crate::robot::Geometry;
 use crate::scene::FixedRole;
 use crate::world::{CONTROL_DT_S, Command, World};
 
@@ -80,6 +82,25 @@ pub fn sensor_frame(world: &World, sequence: u32) -> SensorFrame {
         frame.obstacles[count] = ObstacleBox {
             center: f3(&p.translation.vector),
             half_extents: f.size.map(|s| (0.5 * s) as f32),
+            yaw: m[(1, 0)].atan2(m[(0, 0)]) as f32,
+        };
+        count += 1;
+    }
+    // Task 4: the box's body (its first part, without the handles) is an obstacle too, seen
+    // where it stands now: the arms and the base keep their margins from it (measured: with
+    // only the fixed bodies as obstacles, the arms and the driving base knocked the box
+    // 5-20 cm away before the grasp lines started, 17 % success in 30 dynamic episodes). The
+    // gripper is exempt while it grasps and holds, as for every obstacle.
+    if world.scene().task == TaskId::BoxTransport
+        && count < FRAME_OBSTACLES
+        && let Some(o) = world.scene().objects.iter().position(|o| o.slot == 0)
+        && let Some((Geometry::Box { size }, local)) = world.scene().objects[o].parts.first()
+    {
+        let p = to_base * world.objects()[o].pose * local;
+        let m = p.rotation.matrix();
+        frame.obstacles[count] = ObstacleBox {
+            center: f3(&p.translation.vector),
+            half_extents: size.map(|s| (0.5 * s) as f32),
             yaw: m[(1, 0)].atan2(m[(0, 0)]) as f32,
         };
         count += 1;
