@@ -61,7 +61,7 @@ pub const RETREAT_HEIGHT_M: f32 = 0.10;
 pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
 /// Task 4: how far above its handle bar a gripper first goes, turned straight down across the
 /// bar, before it descends onto the bar, m.
-pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.06;
+pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.10;
 /// Task 4: the joint-space move to the pre-grasp pose runs each joint at most at this fraction
 /// of its speed limit.
 pub const BOX_PREGRASP_SPEED_FRACTION: f32 = 0.5;
@@ -132,9 +132,11 @@ struct IkLine {
     /// A joint-space move instead of a Cartesian line: the joints go from the first
     /// configuration to the second (whose fingertip pose is `goal`) in `cycles` equal steps.
     joints: Option<([f32; ARM_DOF], [f32; ARM_DOF])>,
-    /// A pre-grasp move (task 4): once it has arrived it is followed by the straight line to
-    /// this pose; the grasp itself is not done yet.
-    then: Option<Pose<f32>>,
+    /// Task 4's grasp: 1 while the gripper rises straight up to the pre-grasp height, 2 while
+    /// it moves in joint space to the pre-grasp pose above its bar, 0 for the descent onto the
+    /// bar and for every other line. A stage that has arrived hands over to the next one; only
+    /// a stage-0 line finishes.
+    box_stage: u8,
 }
 
 impl IkLine {
@@ -144,7 +146,7 @@ impl IkLine {
         let cycles =
             if per_cycle > 0.0 && length.is_finite() { libm::ceilf(length / per_cycle) } else { 1.0 };
         let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
-        IkLine { start, goal, cycles, done: 0, joints: None, then: None }
+        IkLine { start, goal, cycles, done: 0, joints: None, box_stage: 0 }
     }
 
     /// A joint-space move from `q0` to `q1` (fingertips from `start` to `goal`), each joint at
@@ -167,7 +169,7 @@ impl IkLine {
         }
         let cycles = libm::ceilf(longest);
         let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
-        IkLine { start, goal, cycles, done: 0, joints: Some((q0, q1)), then: None }
+        IkLine { start, goal, cycles, done: 0, joints: Some((q0, q1)), box_stage: 0 }
     }
 
     /// The reference has reached the goal and the fingertips have followed it there (within
@@ -176,7 +178,7 @@ impl IkLine {
     /// filter that slows the arm must not end the line (and open the gripper) short of its
     /// goal, and a gripper that opens on the move throws what it held.
     fn finished(&self, tip: &Vector3<f32>, arm_qdot: &[f32; ARM_DOF], tolerance: f32) -> bool {
-        self.then.is_none() && self.arrived(tip, arm_qdot, tolerance)
+        self.box_stage == 0 && self.arrived(tip, arm_qdot, tolerance)
     }
 
     /// [`Self::finished`] for any move, a pre-grasp move included.
@@ -436,20 +438,33 @@ impl<'a> Controller<'a> {
             let both = may_start.iter().all(|&m| m);
             may_start = [both; 2];
         }
-        // Task 4: a pre-grasp move that has arrived above its bar hands over to the straight
-        // descent onto the bar.
+        // Task 4: a grasp stage that has arrived hands over to the next one, aimed at where
+        // the bar is now.
         for side in Side::ALL {
             let tol = self.phase_params.place_tolerance_m;
-            let (speed, dt) = (self.phase_params.ik_speed_m_s, self.dt);
             let tip_pose = side.of(&tips);
-            let qdot = side.of(&frame.arm_qdot);
-            let st = side.of_mut(&mut self.state);
-            if let Some(line) = st.line
-                && st.phase == Phase::Grasp
-                && let Some(goal) = line.then
-                && line.arrived(&tip_pose.translation.vector, qdot, tol)
+            let st = side.of(&self.state);
+            let Some(line) = st.line else { continue };
+            if st.phase != Phase::Grasp
+                || line.box_stage == 0
+                || !line.arrived(&tip_pose.translation.vector, side.of(&frame.arm_qdot), tol)
             {
-                st.line = Some(IkLine::new(*tip_pose, goal, speed, dt));
+                continue;
+            }
+            let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
+            let q = side.of(&frame.arm_q);
+            let next = if line.box_stage == 1 {
+                self.box_pregrasp(tip_pose, side, frame, object, q).map(|(_, over)| over)
+            } else {
+                Some(self.grasp_line(tip_pose, side, frame, object))
+            };
+            let st = side.of_mut(&mut self.state);
+            match next {
+                Some(next) => st.line = Some(next),
+                None => {
+                    faults = faults.union(Faults::IK_FAILED);
+                    st.phase = Phase::Hold;
+                }
             }
         }
         // Phase machine: events from this frame, transitions from the phases as they were.
@@ -480,7 +495,7 @@ impl<'a> Controller<'a> {
                 let line = match next {
                     Phase::Grasp if self.task == TaskId::BoxTransport => Some(
                         self.box_pregrasp(tip_pose, side, frame, object, side.of(&frame.arm_q))
-                            .unwrap_or_else(|| self.grasp_line(tip_pose, side, frame, object)),
+                            .map_or_else(|| self.grasp_line(tip_pose, side, frame, object), |(up, _)| up),
                     ),
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
                     Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
@@ -628,10 +643,7 @@ impl<'a> Controller<'a> {
             // phases bring the gripper onto an object or set one down; while it holds one, the
             // object's own capsule (which the fingers close around) keeps the margin instead.
             gripper_touches_obstacles: self.state.map(|s| {
-                // Task 4's pre-grasp move keeps the gripper clear of the box; the descent may
-                // touch it.
-                let pregrasp = s.line.is_some_and(|l| l.then.is_some());
-                !pregrasp && matches!(
+                matches!(
                     s.phase,
                     Phase::Grasp | Phase::Place | Phase::Release | Phase::Receive | Phase::Retreat
                 ) || s.phase.holds()
@@ -909,13 +921,16 @@ impl<'a> Controller<'a> {
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
 
-    /// Task 4: the joint-space move of arm `side` (at `q`, fingertips at `tip`) to the
-    /// pre-grasp pose [`BOX_PREGRASP_HEIGHT_M`] above the handle bar at `point`, turned as
-    /// [`Self::grasp_line`] turns it, followed by the straight descent onto the bar; `None`
-    /// when either pose is outside the joint limits. A joint-space move, not a Cartesian line:
-    /// a policy's gripper arrives near the bar tilted and turned, and the line turning it
-    /// straight down passes wrist configurations out of reach (measured: grasp lines failing
-    /// their IK on the first cycle, or following a flipped wrist 15 cm away from the bar).
+    /// Task 4, arm `side` at `q` with its fingertips at `tip`: the first two stages of the
+    /// grasp of the handle bar at `point`, `(up, over)`: straight up (rotation kept) to
+    /// [`BOX_PREGRASP_HEIGHT_M`] above the bar (no move when already that high), then a
+    /// joint-space move to the pre-grasp pose there, turned as [`Self::grasp_line`] turns it;
+    /// the descent onto the bar follows. `None` when the pre-grasp or the grasp pose is outside
+    /// the joint limits. Joint space, not a Cartesian line: a policy's gripper arrives near the
+    /// bar tilted and turned, and the line turning it straight down on the way passes wrist
+    /// configurations out of reach (measured: grasp lines failing their IK on the first cycle,
+    /// or following a flipped wrist 15 cm away from the bar); rising first keeps the turning
+    /// fingers off the box.
     fn box_pregrasp(
         &self,
         tip: &Pose<f32>,
@@ -923,14 +938,18 @@ impl<'a> Controller<'a> {
         frame: &SensorFrame,
         point: [f32; 3],
         q: &[f32; ARM_DOF],
-    ) -> Option<IkLine> {
+    ) -> Option<(IkLine, IkLine)> {
         let arm = side.of(self.filter.arms());
         let goal = self.grasp_line(tip, side, frame, point).goal;
+        let height = goal.translation.vector.z + BOX_PREGRASP_HEIGHT_M;
         let mut pre = goal;
-        pre.translation.vector.z += BOX_PREGRASP_HEIGHT_M;
+        pre.translation.vector.z = height;
+        let v = tip.translation.vector;
+        let mut up = self.line_to(tip, [v.x, v.y, v.z.max(height)]);
+        up.box_stage = 1;
         let q_pre = arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
         arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?;
-        let mut line = IkLine::joint_move(
+        let mut over = IkLine::joint_move(
             *tip,
             pre,
             *q,
@@ -939,8 +958,8 @@ impl<'a> Controller<'a> {
             BOX_PREGRASP_SPEED_FRACTION,
             self.dt,
         );
-        line.then = Some(goal);
-        Some(line)
+        over.box_stage = 2;
+        Some((up, over))
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {
