@@ -200,6 +200,8 @@ struct ArmState {
     gripper_closed: bool,
     /// Joint increment decided by the policy for this decision step, rad.
     increment: [f32; ARM_DOF],
+    /// Task 4: the pre-grasp configuration found when the grasp began.
+    pregrasp_q: Option<[f32; ARM_DOF]>,
 }
 
 impl ArmState {
@@ -209,6 +211,7 @@ impl ArmState {
         gripper_cycles: 0,
         gripper_closed: false,
         increment: [0.0; ARM_DOF],
+        pregrasp_q: None,
     };
 }
 
@@ -454,7 +457,25 @@ impl<'a> Controller<'a> {
             let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
             let q = side.of(&frame.arm_q);
             let next = if line.box_stage == 1 {
-                self.box_pregrasp(tip_pose, side, frame, object, q).map(|(_, over)| over)
+                // Aimed at the bar where it is now; else the pre-grasp configuration found
+                // when the grasp began, from where the arm is now.
+                self.box_pregrasp(tip_pose, side, frame, object, q).map(|(_, over)| over).or_else(|| {
+                    let arm = side.of(self.filter.arms());
+                    st.pregrasp_q.map(|q_pre| {
+                        let goal = arm.frames(&q_pre).tool(ToolFrame::Fingertips);
+                        let mut over = IkLine::joint_move(
+                            *tip_pose,
+                            goal,
+                            *q,
+                            q_pre,
+                            arm.speed_limits(),
+                            BOX_PREGRASP_SPEED_FRACTION,
+                            self.dt,
+                        );
+                        over.box_stage = 2;
+                        over
+                    })
+                })
             } else {
                 Some(self.grasp_line(tip_pose, side, frame, object))
             };
@@ -492,10 +513,16 @@ impl<'a> Controller<'a> {
             };
             let next = next_phase(self.task, side, st.phase, &events);
             if next != st.phase {
+                let box_grasp = match next {
+                    Phase::Grasp if self.task == TaskId::BoxTransport => {
+                        self.box_pregrasp(tip_pose, side, frame, object, side.of(&frame.arm_q))
+                    }
+                    _ => None,
+                };
+                let pregrasp_q = box_grasp.and_then(|(_, over)| over.joints.map(|(_, q_pre)| q_pre));
                 let line = match next {
                     Phase::Grasp if self.task == TaskId::BoxTransport => Some(
-                        self.box_pregrasp(tip_pose, side, frame, object, side.of(&frame.arm_q))
-                            .map_or_else(|| self.grasp_line(tip_pose, side, frame, object), |(up, _)| up),
+                        box_grasp.map_or_else(|| self.grasp_line(tip_pose, side, frame, object), |(up, _)| up),
                     ),
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
                     Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
@@ -507,6 +534,7 @@ impl<'a> Controller<'a> {
                     _ => None,
                 };
                 let st = side.of_mut(&mut self.state);
+                st.pregrasp_q = pregrasp_q;
                 st.phase = next;
                 st.line = line;
             }
@@ -945,7 +973,10 @@ impl<'a> Controller<'a> {
         let mut pre = goal;
         pre.translation.vector.z = height;
         let v = tip.translation.vector;
-        let mut up = self.line_to(tip, [v.x, v.y, v.z.max(height)]);
+        let top = pose(*tip.rotation.matrix(), Vector3::new(v.x, v.y, v.z.max(height)));
+        let q_top = arm.solve_nearest(&top, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
+        let vmax = arm.speed_limits();
+        let mut up = IkLine::joint_move(*tip, top, *q, q_top, vmax, BOX_PREGRASP_SPEED_FRACTION, self.dt);
         up.box_stage = 1;
         let q_pre = arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
         arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?;
