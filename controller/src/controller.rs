@@ -65,6 +65,8 @@ pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.10;
 /// Task 4: the joint-space move to the pre-grasp pose runs each joint at most at this fraction
 /// of its speed limit.
 pub const BOX_PREGRASP_SPEED_FRACTION: f32 = 0.5;
+/// Task 4: the grasp pose's elbow (joint 4) must be bent at least this much, rad.
+pub const BOX_ELBOW_MARGIN_RAD: f32 = 0.5;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -979,7 +981,10 @@ impl<'a> Controller<'a> {
         let mut up = IkLine::joint_move(*tip, top, *q, q_top, vmax, BOX_PREGRASP_SPEED_FRACTION, self.dt);
         up.box_stage = 1;
         let q_pre = arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
-        arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?;
+        let q_goal = arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?.q;
+        if libm::fabsf(q_goal[3]) < BOX_ELBOW_MARGIN_RAD {
+            return None;
+        }
         let mut over = IkLine::joint_move(
             *tip,
             pre,
