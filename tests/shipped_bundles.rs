@@ -19,6 +19,8 @@ fn bundle(task: TaskId) -> Option<Vec<u8>> {
 struct Tally {
     picked: [u32; 2],
     placed: [u32; 2],
+    /// Task 4: the box lifted (per arm; both arms succeed together).
+    success: [u32; 2],
     self_collisions: u32,
     fallbacks: u64,
 }
@@ -34,6 +36,7 @@ fn evaluate(task: TaskId, fidelity: Fidelity, episodes: u64) -> Tally {
         for a in 0..2 {
             t.picked[a] += u32::from(o.picked[a]);
             t.placed[a] += u32::from(o.placed[a]);
+            t.success[a] += u32::from(o.success[a]);
         }
         t.self_collisions += o.self_collisions;
         t.fallbacks += s.filter_fallbacks;
@@ -81,6 +84,25 @@ fn beam_plate_bundle_kinematic_with_the_filter() {
     // Measured on these 20 seeds: pick-up 100 / 100 %, placement 100 / 75 % (20/20, 15/20).
     assert!(t.picked[0] >= 19 && t.picked[1] >= 19, "{t:?}");
     assert!(t.placed[0] >= 19 && t.placed[1] >= 13, "{t:?}");
+    assert_eq!(t.self_collisions, 0, "{t:?}");
+    assert_eq!(t.fallbacks, 0, "{t:?}");
+}
+
+#[test]
+fn box_transport_bundle_dynamic_with_the_filter() {
+    let t = evaluate(TaskId::BoxTransport, Fidelity::Dynamic, 30);
+    // Measured on these 30 seeds: success 87 / 87 % (26/30; the four failures: the box knocked
+    // away while both arms approach, no grasp begun), no self-collision, no fallback.
+    assert!(t.success[0] >= 24 && t.success[1] >= 24, "{t:?}");
+    assert_eq!(t.self_collisions, 0, "{t:?}");
+    assert_eq!(t.fallbacks, 0, "{t:?}");
+}
+
+#[test]
+fn box_transport_bundle_kinematic_with_the_filter() {
+    let t = evaluate(TaskId::BoxTransport, Fidelity::Kinematic, 20);
+    // Measured on these 20 seeds: success 100 / 100 %.
+    assert!(t.success[0] >= 19 && t.success[1] >= 19, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }

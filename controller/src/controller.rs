@@ -524,7 +524,8 @@ impl<'a> Controller<'a> {
                 let pregrasp_q = box_grasp.and_then(|(_, over)| over.joints.map(|(_, q_pre)| q_pre));
                 let line = match next {
                     Phase::Grasp if self.task == TaskId::BoxTransport => Some(
-                        box_grasp.map_or_else(|| self.grasp_line(tip_pose, side, frame, object), |(up, _)| up),
+                        box_grasp
+                            .map_or_else(|| self.grasp_line(tip_pose, side, frame, object), |(up, _)| up),
                     ),
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
                     Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
@@ -612,7 +613,9 @@ impl<'a> Controller<'a> {
                 }
                 let s = line.done.min(line.cycles) as f32 / line.cycles as f32;
                 if let Some((q0, q1)) = line.joints {
-                    for (((v, &a), &b), &q) in proposal.iter_mut().zip(q0.iter()).zip(q1.iter()).zip(q_now.iter()) {
+                    for (((v, &a), &b), &q) in
+                        proposal.iter_mut().zip(q0.iter()).zip(q1.iter()).zip(q_now.iter())
+                    {
                         *v = (a + (b - a) * s - q) / dt;
                     }
                     continue;
@@ -981,7 +984,8 @@ impl<'a> Controller<'a> {
         let mut up = IkLine::joint_move(*tip, top, *q, q_top, vmax, BOX_PREGRASP_SPEED_FRACTION, self.dt);
         up.box_stage = 1;
         let q_pre = arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
-        let q_goal = arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?.q;
+        let q_goal =
+            arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?.q;
         if libm::fabsf(q_goal[3]) < BOX_ELBOW_MARGIN_RAD {
             return None;
         }

@@ -21,29 +21,40 @@ fn main() {
     for k in 0..1000u32 {
         let f = sensor_frame(w, k + 1);
         let cmd = c.step(&f);
-        for arm in 0..2 {
+        for (arm, model) in arms.iter().enumerate() {
             if cmd.status.phases[arm] == 10 {
                 let q = f.arm_q[arm];
-                let fr = arms[arm].frames(&q);
+                let fr = model.frames(&q);
                 let tip: Pose<f32> = fr.tool(ToolFrame::Fingertips);
                 let x = tip.rotation.matrix().column(0).into_owned();
                 let down = bar_grasp_rotation(yaw_of(f.objects[0].rotation), x.y.atan2(x.x));
-                let goal = Pose::from_parts(nalgebra::Translation3::from(nalgebra::Vector3::from(f.targets[arm])), down);
+                let goal = Pose::from_parts(
+                    nalgebra::Translation3::from(nalgebra::Vector3::from(f.targets[arm])),
+                    down,
+                );
                 let len = (goal.translation.vector - tip.translation.vector).norm();
                 let cycles = (len / 0.001).ceil();
                 let rel = tip.rotation.inverse() * goal.rotation;
-                println!("t {:.2} arm {arm} q {:.3?} len {len:.3} cycles {cycles} rot {:.3} rad", w.time_s(), q, rel.angle());
-                println!("  lo {:.3?}\n  hi {:.3?}", arms[arm].lower_limits(), arms[arm].upper_limits());
+                println!(
+                    "t {:.2} arm {arm} q {:.3?} len {len:.3} cycles {cycles} rot {:.3} rad",
+                    w.time_s(),
+                    q,
+                    rel.angle()
+                );
+                println!("  lo {:.3?}\n  hi {:.3?}", model.lower_limits(), model.upper_limits());
                 for s in [1.0 / cycles, 0.5, 1.0] {
                     let g = marc_ik::path::interpolate_pose(&tip, &goal, s);
-                    let r = arms[arm].solve_nearest(&g, ToolFrame::Fingertips, &q);
+                    let r = model.solve_nearest(&g, ToolFrame::Fingertips, &q);
                     match r {
                         Ok(sol) => println!("  s {s:.3}: within {} q {:.3?}", sol.within_limits, sol.q),
                         Err(e) => println!("  s {s:.3}: err {e:?}"),
                     }
                 }
                 let g = marc_ik::path::interpolate_pose(&tip, &tip, 0.0);
-                println!("  self: {:?}", arms[arm].solve_nearest(&g, ToolFrame::Fingertips, &q).map(|s| s.within_limits));
+                println!(
+                    "  self: {:?}",
+                    model.solve_nearest(&g, ToolFrame::Fingertips, &q).map(|s| s.within_limits)
+                );
                 return;
             }
         }

@@ -45,9 +45,9 @@ fn main() {
             for arm in 0..2 {
                 let p = cmd.status.phases[arm];
                 if p != phases[arm] {
-                    let d = w.target_position(arm).map_or(-1.0, |t| {
-                        (w.tools().fingertips[arm].translation.vector - t.coords).norm()
-                    });
+                    let d = w
+                        .target_position(arm)
+                        .map_or(-1.0, |t| (w.tools().fingertips[arm].translation.vector - t.coords).norm());
                     events.push(format!(
                         "{:.2} {}:{}->{} d{:.3}",
                         w.time_s(),
@@ -65,9 +65,31 @@ fn main() {
             for arm in 0..2 {
                 let h = w.held_by(arm) == Some(0);
                 if h != held[arm] {
-                    events.push(format!("{:.2} {} {}", w.time_s(), ["L", "R"][arm], if h { "CAP" } else { "LOST" }));
+                    events.push(format!(
+                        "{:.2} {} {}",
+                        w.time_s(),
+                        ["L", "R"][arm],
+                        if h { "CAP" } else { "LOST" }
+                    ));
                     held[arm] = h;
                 }
+            }
+            if verbose && k % 20 == 0 {
+                let d: Vec<String> = (0..2)
+                    .map(|a| {
+                        let t = w.target_position(a).unwrap();
+                        format!("{:.3}", (w.tools().fingertips[a].translation.vector - t.coords).norm())
+                    })
+                    .collect();
+                let b = w.robot().base;
+                events.push(format!(
+                    "{:.1} d {} base [{:.2} {:.2} {:.2}]",
+                    w.time_s(),
+                    d.join("/"),
+                    b[0],
+                    b[1],
+                    b[2]
+                ));
             }
             let ct = w.contacts();
             let now = [ct.arm_object[0], ct.arm_object[1], ct.base_object];

@@ -7,8 +7,8 @@
 use std::time::Instant;
 
 use marc_controller::frames::{FRAME_OBSTACLES, ObstacleBox, WirePose};
-use marc_controller::task::observation::quaternion_of;
 use marc_controller::task::TaskId;
+use marc_controller::task::observation::quaternion_of;
 use marc_controller::{CommandFrame, Controller, Faults, SensorFrame};
 use marc_ik::ARM_DOF;
 
