@@ -11,6 +11,7 @@
 
 use crate::controller::Controller;
 use crate::frames::{CommandFrame, ObstacleBox, SensorFrame, WirePose};
+use crate::phase::{Phase, Side};
 use crate::task::TaskId;
 use marc_ik::{ARM_DOF, ArmModel, ToolFrame};
 
@@ -55,21 +56,15 @@ pub fn hash_command(mut h: u64, c: &CommandFrame) -> u64 {
 /// The first frame of the scripted stream for `task` (in the box task the handles, the arms'
 /// grasp points, are the ones placed ahead of the fingertips).
 pub fn first_frame(task: TaskId, left: &ArmModel<f32>) -> SensorFrame {
-    let tip = left.forward(&START_Q[0], ToolFrame::Fingertips);
-    let palm = left.forward(&START_Q[0], ToolFrame::Palm);
-    let axis = (tip.translation.vector - palm.translation.vector).normalize();
-    let at = |d: f32| {
-        let p = tip.translation.vector + axis * d;
-        [p.x, p.y, p.z]
-    };
+    let at = ahead(left);
     // The bolt 5 cm ahead on the gripper axis: IK takes over at once. The box's handles 12 cm
-    // ahead of each gripper (the arms are mirror images in y at START_Q): the arms approach
-    // (and the base drives) first, and the grasp begins when both are ready.
-    let mirrored = |[x, y, z]: [f32; 3]| [x, -y, z];
-    let (object0, target0, target1) = if task == TaskId::BoxTransport {
-        ([0.9, 0.0, 0.85], at(0.12), mirrored(at(0.12)))
+    // ahead of each gripper (the arms are mirror images in y at START_Q), coming 1 mm closer
+    // each cycle for the first 30 (the base driving to the box): the arms approach (and the
+    // base drives) first, and the grasp begins when both are near.
+    let (object0, [target0, target1]) = if task == TaskId::BoxTransport {
+        ([0.9, 0.0, 0.85], handles(left, 0))
     } else {
-        (at(0.05), [0.75, 0.15, 0.95], [0.75, -0.15, 0.95])
+        (at(0.05), [[0.75, 0.15, 0.95], [0.75, -0.15, 0.95]])
     };
     SensorFrame {
         sequence: 1,
@@ -92,6 +87,33 @@ pub fn first_frame(task: TaskId, left: &ArmModel<f32>) -> SensorFrame {
     }
 }
 
+/// The point `d` m ahead of the left fingertips at START_Q on the gripper axis (base frame).
+fn ahead(left: &ArmModel<f32>) -> impl Fn(f32) -> [f32; 3] {
+    let tip = left.forward(&START_Q[0], ToolFrame::Fingertips);
+    let palm = left.forward(&START_Q[0], ToolFrame::Palm);
+    let axis = (tip.translation.vector - palm.translation.vector).normalize();
+    move |d: f32| {
+        let p = tip.translation.vector + axis * d;
+        [p.x, p.y, p.z]
+    }
+}
+
+/// The box's handles in cycle `k` of the stream: 12 cm ahead of each gripper, 1 mm closer per
+/// cycle for the first 30 cycles.
+fn handles(left: &ArmModel<f32>, k: u32) -> [[f32; 3]; 2] {
+    let d = 0.12 - 0.001 * k.min(30) as f32;
+    let [x, y, z] = ahead(left)(d);
+    [[x, y, z], [x, -y, z]]
+}
+
+/// 5 cm ahead of `arm`'s fingertips at `q` on its gripper axis.
+fn tip_ahead(arm: &ArmModel<f32>, q: &[f32; ARM_DOF]) -> [f32; 3] {
+    let tip = arm.forward(q, ToolFrame::Fingertips);
+    let palm = arm.forward(q, ToolFrame::Palm);
+    let p = tip.translation.vector + (tip.translation.vector - palm.translation.vector).normalize() * 0.05;
+    [p.x, p.y, p.z]
+}
+
 /// Runs `cycles` cycles of the scripted stream through `controller` (from its current state)
 /// and returns the hash of every command.
 pub fn run(controller: &mut Controller<'_>, left: &ArmModel<f32>, cycles: u32, period_us: u64) -> u64 {
@@ -107,8 +129,21 @@ pub fn run_observed(
     mut observe: impl FnMut(u32, &CommandFrame),
 ) -> u64 {
     let mut frame = first_frame(controller.task(), left);
+    let right = ArmModel::new(&marc_ik::RIGHT_ARM).ok();
     let mut h = FNV64_START;
     for k in 0..cycles {
+        if controller.task() == TaskId::BoxTransport {
+            if k < 20 {
+                frame.targets = handles(left, k);
+            } else if controller.phase(Side::Left) == Phase::Approach {
+                // Then 5 cm ahead of where the fingertips are (the policies have moved the
+                // arms), until the grasp begins.
+                frame.targets[0] = tip_ahead(left, &frame.arm_q[0]);
+                if let Some(right) = &right {
+                    frame.targets[1] = tip_ahead(right, &frame.arm_q[1]);
+                }
+            }
+        }
         let mut sent = frame;
         if k == NAN_CYCLE {
             sent.arm_q[1][3] = f32::NAN;
