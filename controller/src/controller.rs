@@ -63,6 +63,14 @@ pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
 /// the bound on both arms' place lines: 23 episodes complete, against 16 at 0.75 rad/s and 12
 /// at 1.0; at 0.5 the last placements already end near the evaluation's 10 s.
 pub const IK_TURN_SPEED_RAD_S: f32 = 0.5;
+/// Task 4: how far above its handle bar a gripper first goes, turned straight down across the
+/// bar, before it descends onto the bar, m.
+pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.10;
+/// Task 4: the joint-space move to the pre-grasp pose runs each joint at most at this fraction
+/// of its speed limit.
+pub const BOX_PREGRASP_SPEED_FRACTION: f32 = 0.5;
+/// Task 4: the grasp pose's elbow (joint 4) must be bent at least this much, rad.
+pub const BOX_ELBOW_MARGIN_RAD: f32 = 0.5;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -127,6 +135,14 @@ struct IkLine {
     cycles: u32,
     /// Cycles done.
     done: u32,
+    /// A joint-space move instead of a Cartesian line: the joints go from the first
+    /// configuration to the second (whose fingertip pose is `goal`) in `cycles` equal steps.
+    joints: Option<([f32; ARM_DOF], [f32; ARM_DOF])>,
+    /// Task 4's grasp: 1 while the gripper rises straight up to the pre-grasp height, 2 while
+    /// it moves in joint space to the pre-grasp pose above its bar, 0 for the descent onto the
+    /// bar and for every other line. A stage that has arrived hands over to the next one; only
+    /// a stage-0 line finishes.
+    box_stage: u8,
 }
 
 impl IkLine {
@@ -152,7 +168,30 @@ impl IkLine {
             1.0
         };
         let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
-        IkLine { start, goal, cycles, done: 0 }
+        IkLine { start, goal, cycles, done: 0, joints: None, box_stage: 0 }
+    }
+
+    /// A joint-space move from `q0` to `q1` (fingertips from `start` to `goal`), each joint at
+    /// most at `fraction` of its speed limit `vmax`.
+    fn joint_move(
+        start: Pose<f32>,
+        goal: Pose<f32>,
+        q0: [f32; ARM_DOF],
+        q1: [f32; ARM_DOF],
+        vmax: &[f32; ARM_DOF],
+        fraction: f32,
+        dt: f32,
+    ) -> Self {
+        let mut longest = 0.0f32;
+        for ((&a, &b), &v) in q0.iter().zip(q1.iter()).zip(vmax.iter()) {
+            let per_cycle = v * fraction * dt;
+            if per_cycle > 0.0 {
+                longest = longest.max(libm::fabsf(b - a) / per_cycle);
+            }
+        }
+        let cycles = libm::ceilf(longest);
+        let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
+        IkLine { start, goal, cycles, done: 0, joints: Some((q0, q1)), box_stage: 0 }
     }
 
     /// The reference has reached the goal and the fingertips have followed it there (within
@@ -161,6 +200,11 @@ impl IkLine {
     /// filter that slows the arm must not end the line (and open the gripper) short of its
     /// goal, and a gripper that opens on the move throws what it held.
     fn finished(&self, tip: &Vector3<f32>, arm_qdot: &[f32; ARM_DOF], tolerance: f32) -> bool {
+        self.box_stage == 0 && self.arrived(tip, arm_qdot, tolerance)
+    }
+
+    /// [`Self::finished`] for any move, a pre-grasp move included.
+    fn arrived(&self, tip: &Vector3<f32>, arm_qdot: &[f32; ARM_DOF], tolerance: f32) -> bool {
         let arrived = (tip - self.goal.translation.vector).norm() < 0.5 * tolerance;
         let settled = arm_qdot.iter().all(|v| v.abs() < SETTLED_JOINT_SPEED_RAD_S);
         self.done >= self.cycles
@@ -201,6 +245,8 @@ struct ArmState {
     gripper_closed: bool,
     /// Joint increment decided by the policy for this decision step, rad.
     increment: [f32; ARM_DOF],
+    /// Task 4: the pre-grasp configuration found when the grasp began.
+    pregrasp_q: Option<[f32; ARM_DOF]>,
 }
 
 impl ArmState {
@@ -210,6 +256,7 @@ impl ArmState {
         gripper_cycles: 0,
         gripper_closed: false,
         increment: [0.0; ARM_DOF],
+        pregrasp_q: None,
     };
 }
 
@@ -409,6 +456,16 @@ impl<'a> Controller<'a> {
                 p.handover_distance_m,
                 p.alignment_tolerance_m,
             );
+            if self.task == TaskId::BoxTransport {
+                // Task 4 as training grants it: the fingertips within the hand-over distance
+                // of the handle, and the pre-grasp and grasp poses within the limits (no
+                // alignment: training grants the lift without it, and measured, policies
+                // waiting for it hovered at the handles and knocked the box away).
+                let near = distance(&[tip.x, tip.y, tip.z], &object) < p.handover_distance_m;
+                *side.of_mut(&mut may_start) =
+                    near && self.box_pregrasp(tip_pose, side, frame, object, side.of(&frame.arm_q)).is_some();
+                continue;
+            }
             if ready {
                 let line = if self.task == TaskId::BoltHandover && side == Side::Right {
                     self.receive_line(tip_pose, frame, object)
@@ -420,6 +477,60 @@ impl<'a> Controller<'a> {
                     .solve_nearest(&line.goal, ToolFrame::Fingertips, side.of(&frame.arm_q))
                     .is_ok_and(|sol| sol.within_limits);
                 *side.of_mut(&mut may_start) = reachable;
+            }
+        }
+        // Task 4: both arms start their grasps together (training grants the lift when both
+        // fingertips are near their handles at once; the base stops as soon as one arm
+        // leaves Approach).
+        if self.task == TaskId::BoxTransport {
+            let both = may_start.iter().all(|&m| m);
+            may_start = [both; 2];
+        }
+        // Task 4: a grasp stage that has arrived hands over to the next one, aimed at where
+        // the bar is now.
+        for side in Side::ALL {
+            let tol = self.phase_params.place_tolerance_m;
+            let tip_pose = side.of(&tips);
+            let st = side.of(&self.state);
+            let Some(line) = st.line else { continue };
+            if st.phase != Phase::Grasp
+                || line.box_stage == 0
+                || !line.arrived(&tip_pose.translation.vector, side.of(&frame.arm_qdot), tol)
+            {
+                continue;
+            }
+            let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
+            let q = side.of(&frame.arm_q);
+            let next = if line.box_stage == 1 {
+                // Aimed at the bar where it is now; else the pre-grasp configuration found
+                // when the grasp began, from where the arm is now.
+                self.box_pregrasp(tip_pose, side, frame, object, q).map(|(_, over)| over).or_else(|| {
+                    let arm = side.of(self.filter.arms());
+                    st.pregrasp_q.map(|q_pre| {
+                        let goal = arm.frames(&q_pre).tool(ToolFrame::Fingertips);
+                        let mut over = IkLine::joint_move(
+                            *tip_pose,
+                            goal,
+                            *q,
+                            q_pre,
+                            arm.speed_limits(),
+                            BOX_PREGRASP_SPEED_FRACTION,
+                            self.dt,
+                        );
+                        over.box_stage = 2;
+                        over
+                    })
+                })
+            } else {
+                Some(self.grasp_line(tip_pose, side, frame, object))
+            };
+            let st = side.of_mut(&mut self.state);
+            match next {
+                Some(next) => st.line = Some(next),
+                None => {
+                    faults = faults.union(Faults::IK_FAILED);
+                    st.phase = Phase::Hold;
+                }
             }
         }
         // Phase machine: events from this frame, transitions from the phases as they were.
@@ -447,7 +558,18 @@ impl<'a> Controller<'a> {
             };
             let next = next_phase(self.task, side, st.phase, &events);
             if next != st.phase {
+                let box_grasp = match next {
+                    Phase::Grasp if self.task == TaskId::BoxTransport => {
+                        self.box_pregrasp(tip_pose, side, frame, object, side.of(&frame.arm_q))
+                    }
+                    _ => None,
+                };
+                let pregrasp_q = box_grasp.and_then(|(_, over)| over.joints.map(|(_, q_pre)| q_pre));
                 let line = match next {
+                    Phase::Grasp if self.task == TaskId::BoxTransport => Some(
+                        box_grasp
+                            .map_or_else(|| self.grasp_line(tip_pose, side, frame, object), |(up, _)| up),
+                    ),
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
                     Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
                     Phase::Place => Some(self.place_line(tip_pose, side, frame, target)),
@@ -458,6 +580,7 @@ impl<'a> Controller<'a> {
                     _ => None,
                 };
                 let st = side.of_mut(&mut self.state);
+                st.pregrasp_q = pregrasp_q;
                 st.phase = next;
                 st.line = line;
             }
@@ -532,6 +655,14 @@ impl<'a> Controller<'a> {
                     line.done += 1;
                 }
                 let s = line.done.min(line.cycles) as f32 / line.cycles as f32;
+                if let Some((q0, q1)) = line.joints {
+                    for (((v, &a), &b), &q) in
+                        proposal.iter_mut().zip(q0.iter()).zip(q1.iter()).zip(q_now.iter())
+                    {
+                        *v = (a + (b - a) * s - q) / dt;
+                    }
+                    continue;
+                }
                 let goal = marc_ik::path::interpolate_pose(&line.start, &line.goal, s);
                 match side.of(self.filter.arms()).solve_nearest(&goal, ToolFrame::Fingertips, q_now) {
                     Ok(sol) if sol.within_limits => {
@@ -877,6 +1008,54 @@ impl<'a> Controller<'a> {
         };
         let goal = Pose::from_parts(nalgebra::Translation3::from(Vector3::from(point)), goal_rotation);
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, None, self.dt)
+    }
+
+    /// Task 4, arm `side` at `q` with its fingertips at `tip`: the first two stages of the
+    /// grasp of the handle bar at `point`, `(up, over)`: straight up (rotation kept) to
+    /// [`BOX_PREGRASP_HEIGHT_M`] above the bar (no move when already that high), then a
+    /// joint-space move to the pre-grasp pose there, turned as [`Self::grasp_line`] turns it;
+    /// the descent onto the bar follows. `None` when the pre-grasp or the grasp pose is outside
+    /// the joint limits. Joint space, not a Cartesian line: a policy's gripper arrives near the
+    /// bar tilted and turned, and the line turning it straight down on the way passes wrist
+    /// configurations out of reach (measured: grasp lines failing their IK on the first cycle,
+    /// or following a flipped wrist 15 cm away from the bar); rising first keeps the turning
+    /// fingers off the box.
+    fn box_pregrasp(
+        &self,
+        tip: &Pose<f32>,
+        side: Side,
+        frame: &SensorFrame,
+        point: [f32; 3],
+        q: &[f32; ARM_DOF],
+    ) -> Option<(IkLine, IkLine)> {
+        let arm = side.of(self.filter.arms());
+        let goal = self.grasp_line(tip, side, frame, point).goal;
+        let height = goal.translation.vector.z + BOX_PREGRASP_HEIGHT_M;
+        let mut pre = goal;
+        pre.translation.vector.z = height;
+        let v = tip.translation.vector;
+        let top = pose(*tip.rotation.matrix(), Vector3::new(v.x, v.y, v.z.max(height)));
+        let q_top = arm.solve_nearest(&top, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
+        let vmax = arm.speed_limits();
+        let mut up = IkLine::joint_move(*tip, top, *q, q_top, vmax, BOX_PREGRASP_SPEED_FRACTION, self.dt);
+        up.box_stage = 1;
+        let q_pre = arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
+        let q_goal =
+            arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?.q;
+        if libm::fabsf(q_goal[3]) < BOX_ELBOW_MARGIN_RAD {
+            return None;
+        }
+        let mut over = IkLine::joint_move(
+            *tip,
+            pre,
+            *q,
+            q_pre,
+            arm.speed_limits(),
+            BOX_PREGRASP_SPEED_FRACTION,
+            self.dt,
+        );
+        over.box_stage = 2;
+        Some((up, over))
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {
