@@ -269,3 +269,73 @@ fn beam_plate_bolt_counts_as_placed_only_with_the_plate_there() {
     let o = monitor.outcome(w);
     assert!(o.placed[0] && o.placed[1], "{o:?}");
 }
+
+#[test]
+fn bolt_handover_steps_without_a_grant_never_pay() {
+    // Every term of task 3's reward but the grants is a penalty (the alignment and the
+    // grippers' facing as cos − 1): no step pays for hovering, holding the bolt out or facing.
+    let mut env = TaskEnv::shipped(TaskId::BoltHandover, Fidelity::Kinematic).unwrap();
+    let mut rng = Rng::new(11);
+    for seed in 0..4 {
+        env.reset(seed);
+        let mut before = *env.info();
+        loop {
+            let a: Vec<Vec<f32>> =
+                (0..2).map(|_| (0..7).map(|_| rng.uniform(-0.15, 0.15) as f32).collect()).collect();
+            let out = env.step(&[&a[0], &a[1]]);
+            for arm in 0..2 {
+                let granted =
+                    out.info.picked[arm] != before.picked[arm] || out.info.placed[arm] != before.placed[arm];
+                assert!(granted || out.rewards[arm] <= 0.0, "seed {seed} arm {arm}: {:?}", out.rewards);
+            }
+            before = out.info;
+            if out.episode_done {
+                break;
+            }
+        }
+    }
+}
+
+/// Task 3 reset to `seed`, the left fingertips put by IK at the hand-over point pointing at the
+/// right arm (−y), holding the bolt: the env.
+fn left_offers_bolt(seed: u64) -> TaskEnv {
+    let mut env = TaskEnv::shipped(TaskId::BoltHandover, Fidelity::Kinematic).unwrap();
+    env.reset(seed);
+    let handover = env.world().target_position(0).unwrap().coords;
+    let goal = marc_ik::Pose::from_parts(
+        nalgebra::Translation3::from(handover + nalgebra::Vector3::new(0.0, 0.025, 0.0)),
+        marc_sim::expert::sideways(-1.0),
+    );
+    let q = env.world().geometry().arms()[0]
+        .solve_nearest(&goal, marc_ik::ToolFrame::Fingertips, &env.world().robot().arm_q[0])
+        .expect("ik")
+        .q;
+    let mut cmd = env.hold_command();
+    cmd.arm_q_target[0] = q;
+    env.world_mut().set_command(cmd);
+    env.world_mut().advance(3.0);
+    let bolt = env.world().scene().objects.iter().position(|o| o.slot == 0).unwrap();
+    env.world_mut().grant_grasp(0, bolt, 0.025);
+    env
+}
+
+#[test]
+fn bolt_handover_left_arm_waits_at_the_hand_over_point() {
+    // As the controller's HandOver phase: holding the bolt within 0.10 m of the hand-over point,
+    // the left arm stays where it is whatever its policy asks; the right arm still moves.
+    let mut env = left_offers_bolt(3);
+    assert!(env.hand_over_hold());
+    let q0 = env.world().robot().arm_q;
+    for _ in 0..3 {
+        let out = env.step(&[&[0.1; 7], &[0.1; 7]]);
+        assert!(!out.info.handed_over, "{:?}", out.info);
+    }
+    let q1 = env.world().robot().arm_q;
+    let moved = |a: usize| (0..7).map(|j| (q1[a][j] - q0[a][j]).abs()).fold(0.0, f64::max);
+    assert!(moved(0) < 1e-3, "left moved {}", moved(0));
+    assert!(moved(1) > 0.1, "right moved {}", moved(1));
+    // Without the bolt the left arm is the policy's again.
+    let mut env = TaskEnv::shipped(TaskId::BoltHandover, Fidelity::Kinematic).unwrap();
+    env.reset(3);
+    assert!(!env.hand_over_hold());
+}

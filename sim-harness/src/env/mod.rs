@@ -256,11 +256,12 @@ impl TaskEnv {
     pub fn step(&mut self, actions: &[&[f32]]) -> StepOutcome {
         let mut command = *self.world.command();
         let mut last = self.last;
+        let hand_over = self.hand_over_hold();
         for k in 0..self.agents() {
             let a = actions.get(k).copied().unwrap_or(&[]);
             let value = |j: usize| a.get(j).copied().filter(|v| v.is_finite()).unwrap_or(0.0);
             match self.arm_of_agent(k) {
-                Some(arm) if !self.agent_done[k] => {
+                Some(arm) if !self.agent_done[k] && !(arm == 0 && hand_over) => {
                     let vmax = *self.world.geometry().arms()[arm].speed_limits();
                     let mut inc = [0.0f32; ARM_DOF];
                     for j in 0..ARM_DOF {
@@ -345,6 +346,17 @@ impl TaskEnv {
         StepOutcome { observations: self.observations(), rewards, done, episode_done, info: self.info }
     }
 
+    /// Task 3: the left gripper holds the bolt within the hand-over distance of the hand-over
+    /// point, where the controller's HandOver phase holds the left arm still until the right
+    /// one has the bolt; training holds it still there too (its actions are ignored), so the
+    /// right arm learns to take the bolt from a gripper that waits, as deployed.
+    pub fn hand_over_hold(&self) -> bool {
+        self.task == TaskId::BoltHandover
+            && self.own_object(0).is_some_and(|i| self.world.held_by(0) == Some(i))
+            && (self.world.tools().fingertips[0].translation.vector - self.target_point(0).coords).norm()
+                < f64::from(self.params.handover_distance_m)
+    }
+
     /// The grasp is granted when the arm is ready for IK on the object's grasp point.
     fn try_grasp(&mut self, arm: usize, object: usize) -> bool {
         let w = &self.world;
@@ -359,7 +371,12 @@ impl TaskEnv {
             self.params.alignment_tolerance_m,
         );
         let bar = (self.task == TaskId::BeamPlate && arm == 0).then_some(object);
-        let ok = ok && self.grasp_reachable(arm, grasp, bar);
+        let ok = ok
+            && if self.task == TaskId::BoltHandover && arm == 1 {
+                self.receive_reachable(grasp, object)
+            } else {
+                self.grasp_reachable(arm, grasp, bar)
+            };
         if ok {
             // Task 3's grippers hold the bolt by one half (the controller's grasp points).
             let ahead = if self.task == TaskId::BoltHandover { HANDOVER_GRASP_OFFSET_M } else { 0.0 };
@@ -409,6 +426,28 @@ impl TaskEnv {
         let goal = Pose::from_parts((to_base * Point3::from(point)).into(), rotation);
         w.geometry().arms()[arm]
             .solve_nearest(&goal, ToolFrame::Fingertips, &w.robot().arm_q[arm])
+            .is_ok_and(|s| s.within_limits)
+    }
+
+    /// Task 3: the controller's receive line of the right arm can end at `point` (world, m)
+    /// on the bolt `object` within the joint limits: the gripper axis turned the short way onto
+    /// the line from `point` to the bolt's centre (`Controller::receive_line`), so training
+    /// grants no receipt whose IK line the controller would refuse.
+    fn receive_reachable(&self, point: Vector3<f64>, object: usize) -> bool {
+        let w = &self.world;
+        let to_base = w.base_pose().inverse();
+        let tip = to_base * w.tools().fingertips[1];
+        let centre = to_base * Point3::from(w.objects()[object].pose.translation.vector);
+        let point = to_base * Point3::from(point);
+        let along = centre - point;
+        let axis = tip.rotation.matrix().column(2).into_owned();
+        let rotation = match nalgebra::Rotation3::rotation_between(&axis, &along) {
+            Some(turn) if along.norm() > 1e-4 => turn * tip.rotation,
+            _ => tip.rotation,
+        };
+        let goal = Pose::from_parts(point.coords.into(), rotation);
+        w.geometry().arms()[1]
+            .solve_nearest(&goal, ToolFrame::Fingertips, &w.robot().arm_q[1])
             .is_ok_and(|s| s.within_limits)
     }
 
@@ -482,20 +521,29 @@ impl TaskEnv {
             let handover = self.task == TaskId::BoltHandover;
             if !holds {
                 // Task 3's right arm: before the receipt it goes for its half of the bolt in
-                // the left gripper.
-                let goal = if handover { self.grasp_point(arm, object) } else { obj };
+                // the left gripper, and while the bolt is not there yet for the hand-over
+                // point, where the left arm brings it (see `rewards`).
+                let left_holds = self.world.held_by(0) == Some(object);
+                let goal = match (handover, arm, left_holds) {
+                    (true, 1, false) => self.target_point(0).coords,
+                    (true, _, _) => self.grasp_point(arm, object),
+                    _ => obj,
+                };
                 t.d_object = (tips[arm] - goal).norm();
                 t.alignment = unit(goal - tips[arm]).dot(&unit(tips[arm] - palms[arm]));
-                if self.task == TaskId::BeamPlate {
+                if matches!(self.task, TaskId::BeamPlate | TaskId::BoltHandover) {
                     // Task 2 pays the alignment as a penalty, cos − 1 (see `rewards`): as a
                     // bonus it paid more for hovering aligned just out of the grant than for
                     // doing the task (measured, `examples/beam_plate_probe.rs`: returns 1.01 /
                     // 1.72 hovering against 0.42 / −0.27 for the whole task).
+                    // Task 3 likewise (measured, `examples/handover_probe.rs`, see `rewards`).
                     t.alignment -= 1.0;
                 }
             } else {
                 t.d_target = if handover && arm == 0 {
-                    (tips[0] - tips[1]).norm()
+                    // The left arm's target is the hand-over point (the controller's HandOver
+                    // starts within the hand-over distance of it).
+                    (tips[0] - self.target_point(0).coords).norm()
                 } else {
                     let slot = if handover { 1 } else { arm };
                     (obj - self.target_point(slot).coords).norm()
@@ -508,8 +556,10 @@ impl TaskEnv {
                 // the left arm carrying the bolt, the right arm coming for it. Counted always,
                 // it paid the left arm more (0.1 per step) for facing the right gripper than
                 // picking the bolt ever did (measured: 2 M steps, left pick-up 16 % falling to 0).
+                // As a penalty, cos − 1 (see `rewards`): as the paper's bonus it paid both arms
+                // more for holding the bolt out and hovering than for the hand-over.
                 TaskId::BoltHandover if (arm == 0) == holds => {
-                    unit(tips[0] - palms[0]).dot(&unit(palms[1] - tips[1]))
+                    unit(tips[0] - palms[0]).dot(&unit(palms[1] - tips[1])) - 1.0
                 }
                 _ => 0.0,
             };

@@ -23,9 +23,27 @@
 //!   shipped policy was trained with it).
 //! - Task 3's `v_gl · v_gr` uses the left gripper's approach axis (palm→tip) and the right
 //!   gripper's reversed axis (tip→palm): grippers that face each other for the hand-over score
-//!   +1, which is what +φ6 is meant to reward. It counts only during the hand-over's approach
+//!   the most (cos = 1, a penalty of 0 after the shift below), which is what +φ6 is meant to
+//!   reward. It counts only during the hand-over's approach
 //!   (the left arm while it holds the bolt, the right arm until it has it): counted always, it
 //!   paid the left arm more for facing the right gripper than picking the bolt ever did.
+//! - Task 3's non-grant terms are penalties too, as task 2's: the left arm's `v_og · v_gb` and
+//!   both arms' `v_gl · v_gr` enter as `cos − 1`, and the left arm's `d_T` is from its
+//!   fingertips to the hand-over point (target 0, where the controller's HandOver phase starts
+//!   within the hand-over distance) instead of to the right fingertips. The right arm's `d_O`,
+//!   while the bolt is not in the left gripper yet, is to the hand-over point (afterwards to
+//!   its half of the bolt): the bolt on the left table is no place for it to go. As the
+//!   paper's bonuses (+0.1 per step each) they paid both arms more for holding the bolt out and
+//!   hovering than for the hand-over. Measured with `examples/handover_probe.rs` (20 seeds,
+//!   filter on, 50-step episodes; scripted joint increments of at most 6 cm a step): with the
+//!   bonuses the right arm scored 0.15 waiting 0.16 m short of the bolt against −0.73 for the
+//!   whole task (receipt at step 17-19, placement at 25-27; 40 steps: −0.53 against −0.73),
+//!   and the left arm, picking and holding the bolt out, 2.81 while the right one hovered
+//!   against 1.69 when it took the bolt; PPO found the hover (receipt in at most 2.5 % of an
+//!   update's episodes, four 2 M-step runs). With the penalties the left arm scores 0.07 for
+//!   the whole task against −0.87 while the right one hovers and −5.9 to −11.8 without a
+//!   hand-over; the right arm, on the 11 seeds where the scripted carry also placed the bolt,
+//!   −2.14 against −3.85 hovering (in the 9 others its carry got stuck: −4.15 against −3.78).
 //! - Task 3's grasp points are the bolt's halves ([`marc_controller::task::predicates::bolt_half_point`]),
 //!   as the controller grasps it: `d_O` of the right arm is to its half of the bolt in the left
 //!   gripper.
