@@ -368,7 +368,7 @@ impl<'a> Controller<'a> {
             );
             if ready {
                 let line = if self.task == TaskId::BoltHandover && side == Side::Right {
-                    self.receive_line(tip_pose, frame, object)
+                    self.receive_line(tip_pose, object)
                 } else {
                     self.grasp_line(tip_pose, side, frame, object)
                 };
@@ -406,7 +406,7 @@ impl<'a> Controller<'a> {
             if next != st.phase {
                 let line = match next {
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
-                    Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
+                    Phase::Receive => Some(self.receive_line(tip_pose, object)),
                     Phase::Place => Some(self.place_line(tip_pose, side, frame, target)),
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
@@ -787,13 +787,21 @@ impl<'a> Controller<'a> {
             (TaskId::BeamPlate, Side::Left) => BEAM_PLATE_TARGET_YAW_RAD,
             _ => yaw_of(object.rotation),
         };
-        // Upright either way up, whichever is nearer (a bolt is symmetric; task 3's right
-        // gripper holds it by the end that stood on the table).
-        let upright = if r_obj[(2, 2)] >= 0.0 {
-            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
+        // Upright either way up, whichever is nearer (a bolt is symmetric). Task 3's right
+        // gripper holds the bolt by one end, taken from the side: of the two ways up the one
+        // that leaves the gripper pointing down (measured, dynamic mode: the nearer way up
+        // turned the gripper to point up from below the bolt, and the place line's IK failed
+        // halfway in 21 of 30 episodes).
+        let plain = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let flipped = plain * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI);
+        let upright = if self.task == TaskId::BoltHandover && side == Side::Right {
+            let axis = tip.rotation.matrix().column(2).into_owned();
+            let down = |u: &nalgebra::Rotation3<f32>| (u * r_obj.inverse() * axis).z;
+            if down(&plain) <= down(&flipped) { plain } else { flipped }
+        } else if r_obj[(2, 2)] >= 0.0 {
+            plain
         } else {
-            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
-                * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI)
+            flipped
         };
         let correction = upright * r_obj.inverse();
         let p_obj = Vector3::from(object.position);
@@ -807,20 +815,13 @@ impl<'a> Controller<'a> {
     }
 
     /// Task 3: the IK line that takes the right fingertips to `point` on the bolt held by the
-    /// left gripper, turning the gripper axis onto the bolt's axis (pointing from `point` at
-    /// the bolt's centre, so the fingers close around the bolt's free half) the short way.
-    fn receive_line(&self, tip: &Pose<f32>, frame: &SensorFrame, point: [f32; 3]) -> IkLine {
-        let centre = frame.objects.first().map_or(point, |o| o.position);
-        let along = Vector3::from(centre) - Vector3::from(point);
-        let axis = tip.rotation.matrix().column(2).into_owned();
-        let turn = nalgebra::Rotation3::rotation_between(&axis, &along);
-        let goal_rotation = match turn {
-            Some(turn) if along.norm() > 1e-4 => turn * tip.rotation,
-            // Antiparallel or degenerate: keep the rotation (the line still reaches the point).
-            _ => tip.rotation,
-        };
-        let goal = Pose::from_parts(nalgebra::Translation3::from(Vector3::from(point)), goal_rotation);
-        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
+    /// left gripper, straight, the gripper keeping its rotation (the hand-over condition has
+    /// aligned its axis with `point`; the fingers capture the bolt's free half). Turning the
+    /// gripper axis onto the bolt's axis on the way ran the right wrist into its joint margin
+    /// and the filter's pair margins, which pushed the fingertips back out (measured, dynamic
+    /// mode, filter on: receipt 30 % of 30 episodes turning, 90 % keeping the rotation).
+    fn receive_line(&self, tip: &Pose<f32>, point: [f32; 3]) -> IkLine {
+        self.line_to(tip, point)
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {

@@ -371,12 +371,7 @@ impl TaskEnv {
             self.params.alignment_tolerance_m,
         );
         let bar = (self.task == TaskId::BeamPlate && arm == 0).then_some(object);
-        let ok = ok
-            && if self.task == TaskId::BoltHandover && arm == 1 {
-                self.receive_reachable(grasp, object)
-            } else {
-                self.grasp_reachable(arm, grasp, bar)
-            };
+        let ok = ok && self.grasp_reachable(arm, grasp, bar);
         if ok {
             // Task 3's grippers hold the bolt by one half (the controller's grasp points).
             let ahead = if self.task == TaskId::BoltHandover { HANDOVER_GRASP_OFFSET_M } else { 0.0 };
@@ -426,28 +421,6 @@ impl TaskEnv {
         let goal = Pose::from_parts((to_base * Point3::from(point)).into(), rotation);
         w.geometry().arms()[arm]
             .solve_nearest(&goal, ToolFrame::Fingertips, &w.robot().arm_q[arm])
-            .is_ok_and(|s| s.within_limits)
-    }
-
-    /// Task 3: the controller's receive line of the right arm can end at `point` (world, m)
-    /// on the bolt `object` within the joint limits: the gripper axis turned the short way onto
-    /// the line from `point` to the bolt's centre (`Controller::receive_line`), so training
-    /// grants no receipt whose IK line the controller would refuse.
-    fn receive_reachable(&self, point: Vector3<f64>, object: usize) -> bool {
-        let w = &self.world;
-        let to_base = w.base_pose().inverse();
-        let tip = to_base * w.tools().fingertips[1];
-        let centre = to_base * Point3::from(w.objects()[object].pose.translation.vector);
-        let point = to_base * Point3::from(point);
-        let along = centre - point;
-        let axis = tip.rotation.matrix().column(2).into_owned();
-        let rotation = match nalgebra::Rotation3::rotation_between(&axis, &along) {
-            Some(turn) if along.norm() > 1e-4 => turn * tip.rotation,
-            _ => tip.rotation,
-        };
-        let goal = Pose::from_parts(point.coords.into(), rotation);
-        w.geometry().arms()[1]
-            .solve_nearest(&goal, ToolFrame::Fingertips, &w.robot().arm_q[1])
             .is_ok_and(|s| s.within_limits)
     }
 
