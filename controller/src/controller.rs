@@ -12,7 +12,7 @@
 //! No heap, no panics, no clock (time comes in the frame), no global state; every loop has a
 //! fixed bound.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::base::{SHIPPED_WHEELS, twist_of, wheels_for};
 use crate::bundle::{Bundle, BundleError, BundlePayload, PhaseParams};
@@ -47,6 +47,8 @@ pub const MAX_FRAME_GAP_PERIODS: u64 = 3;
 pub const MAX_LINE_CYCLES: u32 = 100_000;
 /// Cycles an IK line waits at its goal for the fingertips to arrive (1 s at 100 Hz).
 pub const LINE_SETTLE_CYCLES: u32 = 100;
+/// Task 3: the fastest the right arm's place line turns the bolt upright, rad/s.
+pub const TURN_SPEED_RAD_S: f32 = 0.5;
 /// Height above its target at which the place line lets an object go, m (it drops onto the
 /// surface).
 pub const PLACE_CLEARANCE_M: f32 = 0.003;
@@ -133,6 +135,20 @@ impl IkLine {
             if per_cycle > 0.0 && length.is_finite() { libm::ceilf(length / per_cycle) } else { 1.0 };
         let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
         IkLine { start, goal, cycles, done: 0 }
+    }
+
+    /// The line lengthened, if need be, so that its rotation runs at most `turn_rad_s`.
+    fn at_least_turning(self, turn_rad_s: f32, dt: f32) -> Self {
+        let r = self.start.rotation.inverse() * self.goal.rotation;
+        let cos = ((r.matrix().trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+        let per_cycle = turn_rad_s * dt;
+        let turn = libm::ceilf(libm::acosf(cos) / per_cycle);
+        let cycles = if per_cycle > 0.0 && turn.is_finite() && turn <= MAX_LINE_CYCLES as f32 {
+            self.cycles.max(turn as u32)
+        } else {
+            self.cycles
+        };
+        IkLine { cycles, ..self }
     }
 
     /// The reference has reached the goal and the fingertips have followed it there (within
@@ -368,7 +384,7 @@ impl<'a> Controller<'a> {
             );
             if ready {
                 let line = if self.task == TaskId::BoltHandover && side == Side::Right {
-                    self.receive_line(tip_pose, object)
+                    self.receive_line(tip_pose, frame, object)
                 } else {
                     self.grasp_line(tip_pose, side, frame, object)
                 };
@@ -406,7 +422,7 @@ impl<'a> Controller<'a> {
             if next != st.phase {
                 let line = match next {
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
-                    Phase::Receive => Some(self.receive_line(tip_pose, object)),
+                    Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
                     Phase::Place => Some(self.place_line(tip_pose, side, frame, target)),
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
@@ -811,17 +827,33 @@ impl<'a> Controller<'a> {
         // pivots in the grip and tips over once released (measured, dynamic mode).
         let above = Vector3::from(target) + Vector3::z() * PLACE_CLEARANCE_M;
         let goal = Pose::from_parts(nalgebra::Translation3::from(above - offset), goal_rotation);
-        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
+        let line = IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt);
+        // Task 3's right gripper turns the bolt upright from lying in its fingers: the line
+        // takes at least as long as the turn at [`TURN_SPEED_RAD_S`] (measured, dynamic mode:
+        // timed by its 0.1 m length alone, the wrist lagged the turn, the line ended short of
+        // its goal and the bolt was let go tilted 1-1.5 rad, 0.1-0.15 m from the hole).
+        if self.task == TaskId::BoltHandover && side == Side::Right {
+            line.at_least_turning(TURN_SPEED_RAD_S, self.dt)
+        } else {
+            line
+        }
     }
 
     /// Task 3: the IK line that takes the right fingertips to `point` on the bolt held by the
-    /// left gripper, straight, the gripper keeping its rotation (the hand-over condition has
-    /// aligned its axis with `point`; the fingers capture the bolt's free half). Turning the
-    /// gripper axis onto the bolt's axis on the way ran the right wrist into its joint margin
-    /// and the filter's pair margins, which pushed the fingertips back out (measured, dynamic
-    /// mode, filter on: receipt 30 % of 30 episodes turning, 90 % keeping the rotation).
-    fn receive_line(&self, tip: &Pose<f32>, point: [f32; 3]) -> IkLine {
-        self.line_to(tip, point)
+    /// left gripper, straight, the gripper axis kept (the hand-over condition has aligned it
+    /// with `point`) and the gripper only rolled about it so that the fingers close across the
+    /// bolt ([`receive_rotation`]). Turning the gripper axis onto the bolt's axis on the way ran
+    /// the right wrist into its joint margin and the filter's pair margins, which pushed the
+    /// fingertips back out (measured, dynamic mode, filter on: receipt 30 % of 30 episodes
+    /// turning, 90 % keeping the axis); fingers left opening along the bolt touched the left
+    /// gripper's fingers (self-collisions in 11 of those 30 episodes).
+    fn receive_line(&self, tip: &Pose<f32>, frame: &SensorFrame, point: [f32; 3]) -> IkLine {
+        let rotation = match frame.objects.first() {
+            Some(bolt) => receive_rotation(tip.rotation.matrix(), bolt.rotation),
+            None => *tip.rotation.matrix(),
+        };
+        let goal = pose(rotation, Vector3::from(point));
+        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {
@@ -829,6 +861,34 @@ impl<'a> Controller<'a> {
         let goal = pose(*from.rotation.matrix(), Vector3::new(x, y, z));
         IkLine::new(*from, goal, self.phase_params.ik_speed_m_s, self.dt)
     }
+}
+
+/// Task 3: the right gripper's rotation `r` rolled about its own axis (its z column) the short
+/// way so that its fingers, which open along its y axis, close across the bolt of unit
+/// quaternion `bolt` `(w, x, y, z)` (the bolt's axis its z axis): the gripper's x axis along
+/// the bolt's axis projected onto the plane normal to the gripper axis, of the two signs the
+/// nearer. A bolt nearly along the gripper axis (projection under 0.1) needs no roll.
+pub fn receive_rotation(r: &Matrix3<f32>, bolt: [f32; 4]) -> Matrix3<f32> {
+    let [w, x, y, z] = bolt;
+    let b = Vector3::new(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y));
+    let (gx, gy, gz) = (r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned());
+    let p = b - gz * b.dot(&gz);
+    let n = p.norm();
+    if !(n > 0.1) {
+        return *r;
+    }
+    let p = p / n;
+    // Angle of p in the gripper's x-y plane; p or −p, whichever is nearer the x axis.
+    let mut angle = libm::atan2f(p.dot(&gy), p.dot(&gx));
+    if angle > core::f32::consts::FRAC_PI_2 {
+        angle -= core::f32::consts::PI;
+    } else if angle < -core::f32::consts::FRAC_PI_2 {
+        angle += core::f32::consts::PI;
+    }
+    let (s, c) = (libm::sinf(angle), libm::cosf(angle));
+    let x_new = gx * c + gy * s;
+    let y_new = gz.cross(&x_new);
+    Matrix3::from_columns(&[x_new, y_new, gz])
 }
 
 /// The safety filter's shape of a frame's obstacle box (base frame).

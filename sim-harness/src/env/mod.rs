@@ -20,6 +20,7 @@ use std::sync::Arc;
 
 use marc_controller::RobotArms;
 use marc_controller::bundle::PhaseParams;
+use marc_controller::controller::receive_rotation;
 use marc_controller::task::observation::{
     LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of,
 };
@@ -415,6 +416,15 @@ impl TaskEnv {
                 let bar_yaw = yaw_of(quaternion_of(&r.matrix().cast::<f32>()));
                 let x = tip.rotation.matrix().column(0);
                 bar_grasp_rotation(bar_yaw, x.y.atan2(x.x) as f32).cast::<f64>()
+            }
+            // Task 3's receipt: the controller's receive line rolls the gripper about its axis
+            // so that the fingers close across the bolt.
+            None if self.task == TaskId::BoltHandover && arm == 1 => {
+                let bolt = self.own_object(1).map_or(Matrix3::identity(), |i| {
+                    (to_base * w.objects()[i].pose).rotation.matrix().cast::<f32>()
+                });
+                let r = receive_rotation(&tip.rotation.matrix().cast::<f32>(), quaternion_of(&bolt));
+                nalgebra::Rotation3::from_matrix_unchecked(r.cast::<f64>())
             }
             None => tip.rotation,
         };
