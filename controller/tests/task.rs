@@ -192,3 +192,40 @@ fn bar_grasps_point_down_across_the_bar_and_turn_the_short_way() {
     );
     assert!((yaw_of(q) - 0.7).abs() < 1e-6);
 }
+
+/// A random rotation from `rng` (axis-angle, f32).
+fn random_rotation(rng: &mut Rng) -> Rotation3<f32> {
+    let axis = Vector3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0));
+    let angle = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+    let axis = nalgebra::Unit::new_normalize(axis.map(|v| v as f32));
+    Rotation3::from_axis_angle(&axis, angle as f32)
+}
+
+#[test]
+fn receive_rotation_rolls_the_fingers_across_the_bolt_about_the_gripper_axis() {
+    use marc_controller::controller::receive_rotation;
+    let mut rng = Rng::new(31);
+    let mut rolled = 0;
+    for _ in 0..500 {
+        let gripper = random_rotation(&mut rng);
+        let bolt = random_rotation(&mut rng);
+        let r = receive_rotation(gripper.matrix(), quaternion_of(bolt.matrix()));
+        // A rotation, with the gripper axis kept.
+        assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-4, "{r}");
+        assert!((r.determinant() - 1.0).abs() < 1e-4);
+        let z = gripper.matrix().column(2).into_owned();
+        assert!((r.column(2) - z).norm() < 1e-5);
+        let b = bolt.matrix().column(2).into_owned();
+        let across = (b - z * b.dot(&z)).norm();
+        if across > 0.1 {
+            // The fingers open along y: across the bolt, and the roll the short way (≤ 90°).
+            assert!(r.column(1).dot(&b).abs() < 1e-4, "{r} {b}");
+            let cos = r.column(0).dot(&gripper.matrix().column(0));
+            assert!(cos >= -1e-5, "rolled more than 90°: cos {cos}");
+            rolled += 1;
+        } else {
+            assert!((r - gripper.matrix()).norm() < 1e-6, "a bolt along the axis needs no roll");
+        }
+    }
+    assert!(rolled > 400, "{rolled}");
+}

@@ -40,10 +40,17 @@
 //!   whole task (receipt at step 17-19, placement at 25-27; 40 steps: −0.53 against −0.73),
 //!   and the left arm, picking and holding the bolt out, 2.81 while the right one hovered
 //!   against 1.69 when it took the bolt; PPO found the hover (receipt in at most 2.5 % of an
-//!   update's episodes, four 2 M-step runs). With the penalties the left arm scores 0.07 for
+//!   update's episodes, four 2 M-step runs). With the penalties (and the left arm held still
+//!   at the hand-over point as the controller's HandOver phase holds it, `TaskEnv::step`;
+//!   the right's scripted take then follows the bolt wherever it stopped) the left arm scores 0.07 for
 //!   the whole task against −0.87 while the right one hovers and −5.9 to −11.8 without a
 //!   hand-over; the right arm, on the 11 seeds where the scripted carry also placed the bolt,
 //!   −2.14 against −3.85 hovering (in the 9 others its carry got stuck: −4.15 against −3.78).
+//!   Trained so (`assets/train/bolt-handover.toml`, 2 M steps, seed 1), the receipt went from
+//!   under 1 % of an update's episodes (first 500 updates) to 88 % (right placement 83 %) over
+//!   the last 100; a second run, after the receipt's reachability check changed to the
+//!   controller's final receive line, learnt the pick later and ended at 20 % (0 %): the
+//!   hand-over is learnt, but not yet reliably within 2 M steps.
 //! - Task 3's grasp points are the bolt's halves ([`marc_controller::task::predicates::bolt_half_point`]),
 //!   as the controller grasps it: `d_O` of the right arm is to its half of the bolt in the left
 //!   gripper.
