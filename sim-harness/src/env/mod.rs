@@ -259,10 +259,12 @@ impl TaskEnv {
         let mut last = self.last;
         let hand_over = self.hand_over_hold();
         for k in 0..self.agents() {
+            // The left arm in the hand-over hold is still, as if its part were done.
+            let still = self.agent_done[k] || (self.arm_of_agent(k) == Some(0) && hand_over);
             let a = actions.get(k).copied().unwrap_or(&[]);
             let value = |j: usize| a.get(j).copied().filter(|v| v.is_finite()).unwrap_or(0.0);
             match self.arm_of_agent(k) {
-                Some(arm) if !self.agent_done[k] && !(arm == 0 && hand_over) => {
+                Some(arm) if !still => {
                     let vmax = *self.world.geometry().arms()[arm].speed_limits();
                     let mut inc = [0.0f32; ARM_DOF];
                     for j in 0..ARM_DOF {
