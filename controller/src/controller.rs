@@ -12,7 +12,7 @@
 //! No heap, no panics, no clock (time comes in the frame), no global state; every loop has a
 //! fixed bound.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::base::{SHIPPED_WHEELS, twist_of, wheels_for};
 use crate::bundle::{Bundle, BundleError, BundlePayload, PhaseParams};
@@ -59,9 +59,10 @@ pub const RETREAT_HEIGHT_M: f32 = 0.10;
 /// Fastest measured joint speed at which an arm at the end of an IK line counts as at rest,
 /// rad/s (a 1 m lever then moves its fingertips under 3 cm/s).
 pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
-/// Fastest turn of task 2's bolt on its place line, rad/s. Measured on 30 dynamic seeds with
-/// the bound on both arms' place lines: 23 episodes complete, against 16 at 0.75 rad/s and 12
-/// at 1.0; at 0.5 the last placements already end near the evaluation's 10 s.
+/// Fastest turn of the bolt on task 2's and task 3's right-arm place lines, rad/s. Measured
+/// for task 2 on 30 dynamic seeds with the bound on both arms' place lines: 23 episodes
+/// complete, against 16 at 0.75 rad/s and 12 at 1.0; at 0.5 the last placements already end
+/// near the evaluation's 10 s.
 pub const IK_TURN_SPEED_RAD_S: f32 = 0.5;
 /// Task 4: how far above its handle bar a gripper first goes, turned straight down across the
 /// bar, before it descends onto the bar, m.
@@ -962,23 +963,32 @@ impl<'a> Controller<'a> {
         // `IK_TURN_SPEED_RAD_S`: with its yaw kept as well and the turn spread over the short
         // line, the wrist ran into its speed limits and the bolt ended off its hole or on the
         // table (measured, dynamic mode, 100 seeds: right placement 30 % → 75 %). Tasks 1 and 3
-        // keep the bolt's yaw at the line's speed (task 1 measured: smallest turn 83 / 79 %,
-        // yaw kept 95 / 95 %, with the turn bounded 94 / 91 % placement).
+        // keep the bolt's yaw (task 1 measured: smallest turn 83 / 79 %, yaw kept 95 / 95 %,
+        // with the turn bounded 94 / 91 % placement).
         let bolt_on_plate = (self.task, side) == (TaskId::BeamPlate, Side::Right);
+        let handed_over = (self.task, side) == (TaskId::BoltHandover, Side::Right);
+        let yaw = match (self.task, side) {
+            (TaskId::BeamPlate, Side::Left) => BEAM_PLATE_TARGET_YAW_RAD,
+            _ => yaw_of(object.rotation),
+        };
+        // Upright either way up, whichever is nearer (a bolt is symmetric). Task 3's right
+        // gripper holds the bolt by one end, taken from the side: of the two ways up the one
+        // that leaves the gripper pointing down (measured, dynamic mode: the nearer way up
+        // turned the gripper to point up from below the bolt, and the place line's IK failed
+        // halfway in 21 of 30 episodes).
+        let plain = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let flipped = plain * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI);
         let correction = if bolt_on_plate {
             upright_turn(&r_obj)
         } else {
-            let yaw = match (self.task, side) {
-                (TaskId::BeamPlate, Side::Left) => BEAM_PLATE_TARGET_YAW_RAD,
-                _ => yaw_of(object.rotation),
-            };
-            // Upright either way up, whichever is nearer (a bolt is symmetric; task 3's right
-            // gripper holds it by the end that stood on the table).
-            let upright = if r_obj[(2, 2)] >= 0.0 {
-                nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
+            let upright = if handed_over {
+                let axis = tip.rotation.matrix().column(2).into_owned();
+                let down = |u: &nalgebra::Rotation3<f32>| (u * r_obj.inverse() * axis).z;
+                if down(&plain) <= down(&flipped) { plain } else { flipped }
+            } else if r_obj[(2, 2)] >= 0.0 {
+                plain
             } else {
-                nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
-                    * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI)
+                flipped
             };
             upright * r_obj.inverse()
         };
@@ -989,24 +999,28 @@ impl<'a> Controller<'a> {
         // pivots in the grip and tips over once released (measured, dynamic mode).
         let above = Vector3::from(target) + Vector3::z() * PLACE_CLEARANCE_M;
         let goal = Pose::from_parts(nalgebra::Translation3::from(above - offset), goal_rotation);
-        let turn_speed = bolt_on_plate.then_some(IK_TURN_SPEED_RAD_S);
+        // Task 3's right gripper also turns the bolt upright from lying in its fingers
+        // (measured, dynamic mode: timed by its 0.1 m length alone, the wrist lagged the turn,
+        // the line ended short of its goal and the bolt was let go tilted 1-1.5 rad, 0.1-0.15 m
+        // from the hole).
+        let turn_speed = (bolt_on_plate || handed_over).then_some(IK_TURN_SPEED_RAD_S);
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, turn_speed, self.dt)
     }
 
     /// Task 3: the IK line that takes the right fingertips to `point` on the bolt held by the
-    /// left gripper, turning the gripper axis onto the bolt's axis (pointing from `point` at
-    /// the bolt's centre, so the fingers close around the bolt's free half) the short way.
+    /// left gripper, straight, the gripper axis kept (the hand-over condition has aligned it
+    /// with `point`) and the gripper only rolled about it so that the fingers close across the
+    /// bolt ([`receive_rotation`]). Turning the gripper axis onto the bolt's axis on the way ran
+    /// the right wrist into its joint margin and the filter's pair margins, which pushed the
+    /// fingertips back out (measured, dynamic mode, filter on: receipt 30 % of 30 episodes
+    /// turning, 90 % keeping the axis); fingers left opening along the bolt touched the left
+    /// gripper's fingers (self-collisions in 11 of those 30 episodes).
     fn receive_line(&self, tip: &Pose<f32>, frame: &SensorFrame, point: [f32; 3]) -> IkLine {
-        let centre = frame.objects.first().map_or(point, |o| o.position);
-        let along = Vector3::from(centre) - Vector3::from(point);
-        let axis = tip.rotation.matrix().column(2).into_owned();
-        let turn = nalgebra::Rotation3::rotation_between(&axis, &along);
-        let goal_rotation = match turn {
-            Some(turn) if along.norm() > 1e-4 => turn * tip.rotation,
-            // Antiparallel or degenerate: keep the rotation (the line still reaches the point).
-            _ => tip.rotation,
+        let rotation = match frame.objects.first() {
+            Some(bolt) => receive_rotation(tip.rotation.matrix(), bolt.rotation),
+            None => *tip.rotation.matrix(),
         };
-        let goal = Pose::from_parts(nalgebra::Translation3::from(Vector3::from(point)), goal_rotation);
+        let goal = pose(rotation, Vector3::from(point));
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, None, self.dt)
     }
 
@@ -1063,6 +1077,34 @@ impl<'a> Controller<'a> {
         let goal = pose(*from.rotation.matrix(), Vector3::new(x, y, z));
         IkLine::new(*from, goal, self.phase_params.ik_speed_m_s, None, self.dt)
     }
+}
+
+/// Task 3: the right gripper's rotation `r` rolled about its own axis (its z column) the short
+/// way so that its fingers, which open along its y axis, close across the bolt of unit
+/// quaternion `bolt` `(w, x, y, z)` (the bolt's axis its z axis): the gripper's x axis along
+/// the bolt's axis projected onto the plane normal to the gripper axis, of the two signs the
+/// nearer. A bolt nearly along the gripper axis (projection under 0.1) needs no roll.
+pub fn receive_rotation(r: &Matrix3<f32>, bolt: [f32; 4]) -> Matrix3<f32> {
+    let [w, x, y, z] = bolt;
+    let b = Vector3::new(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y));
+    let (gx, gy, gz) = (r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned());
+    let p = b - gz * b.dot(&gz);
+    let n = p.norm();
+    if !(n > 0.1) {
+        return *r;
+    }
+    let p = p / n;
+    // Angle of p in the gripper's x-y plane; p or −p, whichever is nearer the x axis.
+    let mut angle = libm::atan2f(p.dot(&gy), p.dot(&gx));
+    if angle > core::f32::consts::FRAC_PI_2 {
+        angle -= core::f32::consts::PI;
+    } else if angle < -core::f32::consts::FRAC_PI_2 {
+        angle += core::f32::consts::PI;
+    }
+    let (s, c) = (libm::sinf(angle), libm::cosf(angle));
+    let x_new = gx * c + gy * s;
+    let y_new = gz.cross(&x_new);
+    Matrix3::from_columns(&[x_new, y_new, gz])
 }
 
 /// The safety filter's shape of a frame's obstacle box (base frame).

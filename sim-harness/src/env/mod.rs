@@ -20,6 +20,7 @@ use std::sync::Arc;
 
 use marc_controller::RobotArms;
 use marc_controller::bundle::PhaseParams;
+use marc_controller::controller::receive_rotation;
 use marc_controller::task::observation::{
     LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of,
 };
@@ -256,11 +257,14 @@ impl TaskEnv {
     pub fn step(&mut self, actions: &[&[f32]]) -> StepOutcome {
         let mut command = *self.world.command();
         let mut last = self.last;
+        let hand_over = self.hand_over_hold();
         for k in 0..self.agents() {
+            // The left arm in the hand-over hold is still, as if its part were done.
+            let still = self.agent_done[k] || (self.arm_of_agent(k) == Some(0) && hand_over);
             let a = actions.get(k).copied().unwrap_or(&[]);
             let value = |j: usize| a.get(j).copied().filter(|v| v.is_finite()).unwrap_or(0.0);
             match self.arm_of_agent(k) {
-                Some(arm) if !self.agent_done[k] => {
+                Some(arm) if !still => {
                     let vmax = *self.world.geometry().arms()[arm].speed_limits();
                     let mut inc = [0.0f32; ARM_DOF];
                     for j in 0..ARM_DOF {
@@ -345,6 +349,17 @@ impl TaskEnv {
         StepOutcome { observations: self.observations(), rewards, done, episode_done, info: self.info }
     }
 
+    /// Task 3: the left gripper holds the bolt within the hand-over distance of the hand-over
+    /// point, where the controller's HandOver phase holds the left arm still until the right
+    /// one has the bolt; training holds it still there too (its actions are ignored), so the
+    /// right arm learns to take the bolt from a gripper that waits, as deployed.
+    pub fn hand_over_hold(&self) -> bool {
+        self.task == TaskId::BoltHandover
+            && self.own_object(0).is_some_and(|i| self.world.held_by(0) == Some(i))
+            && (self.world.tools().fingertips[0].translation.vector - self.target_point(0).coords).norm()
+                < f64::from(self.params.handover_distance_m)
+    }
+
     /// The grasp is granted when the arm is ready for IK on the object's grasp point.
     fn try_grasp(&mut self, arm: usize, object: usize) -> bool {
         let w = &self.world;
@@ -403,6 +418,15 @@ impl TaskEnv {
                 let bar_yaw = yaw_of(quaternion_of(&r.matrix().cast::<f32>()));
                 let x = tip.rotation.matrix().column(0);
                 bar_grasp_rotation(bar_yaw, x.y.atan2(x.x) as f32).cast::<f64>()
+            }
+            // Task 3's receipt: the controller's receive line rolls the gripper about its axis
+            // so that the fingers close across the bolt.
+            None if self.task == TaskId::BoltHandover && arm == 1 => {
+                let bolt = self.own_object(1).map_or(Matrix3::identity(), |i| {
+                    (to_base * w.objects()[i].pose).rotation.matrix().cast::<f32>()
+                });
+                let r = receive_rotation(&tip.rotation.matrix().cast::<f32>(), quaternion_of(&bolt));
+                nalgebra::Rotation3::from_matrix_unchecked(r.cast::<f64>())
             }
             None => tip.rotation,
         };
@@ -482,20 +506,29 @@ impl TaskEnv {
             let handover = self.task == TaskId::BoltHandover;
             if !holds {
                 // Task 3's right arm: before the receipt it goes for its half of the bolt in
-                // the left gripper.
-                let goal = if handover { self.grasp_point(arm, object) } else { obj };
+                // the left gripper, and while the bolt is not there yet for the hand-over
+                // point, where the left arm brings it (see `rewards`).
+                let left_holds = self.world.held_by(0) == Some(object);
+                let goal = match (handover, arm, left_holds) {
+                    (true, 1, false) => self.target_point(0).coords,
+                    (true, _, _) => self.grasp_point(arm, object),
+                    _ => obj,
+                };
                 t.d_object = (tips[arm] - goal).norm();
                 t.alignment = unit(goal - tips[arm]).dot(&unit(tips[arm] - palms[arm]));
-                if self.task == TaskId::BeamPlate {
+                if matches!(self.task, TaskId::BeamPlate | TaskId::BoltHandover) {
                     // Task 2 pays the alignment as a penalty, cos − 1 (see `rewards`): as a
                     // bonus it paid more for hovering aligned just out of the grant than for
                     // doing the task (measured, `examples/beam_plate_probe.rs`: returns 1.01 /
                     // 1.72 hovering against 0.42 / −0.27 for the whole task).
+                    // Task 3 likewise (measured, `examples/handover_probe.rs`, see `rewards`).
                     t.alignment -= 1.0;
                 }
             } else {
                 t.d_target = if handover && arm == 0 {
-                    (tips[0] - tips[1]).norm()
+                    // The left arm's target is the hand-over point (the controller's HandOver
+                    // starts within the hand-over distance of it).
+                    (tips[0] - self.target_point(0).coords).norm()
                 } else {
                     let slot = if handover { 1 } else { arm };
                     (obj - self.target_point(slot).coords).norm()
@@ -508,8 +541,10 @@ impl TaskEnv {
                 // the left arm carrying the bolt, the right arm coming for it. Counted always,
                 // it paid the left arm more (0.1 per step) for facing the right gripper than
                 // picking the bolt ever did (measured: 2 M steps, left pick-up 16 % falling to 0).
+                // As a penalty, cos − 1 (see `rewards`): as the paper's bonus it paid both arms
+                // more for holding the bolt out and hovering than for the hand-over.
                 TaskId::BoltHandover if (arm == 0) == holds => {
-                    unit(tips[0] - palms[0]).dot(&unit(palms[1] - tips[1]))
+                    unit(tips[0] - palms[0]).dot(&unit(palms[1] - tips[1])) - 1.0
                 }
                 _ => 0.0,
             };
