@@ -962,7 +962,7 @@ impl<'a> Controller<'a> {
         // rad, takes the smallest turn that stands its axis upright, at most
         // `IK_TURN_SPEED_RAD_S`: with its yaw kept as well and the turn spread over the short
         // line, the wrist ran into its speed limits and the bolt ended off its hole or on the
-        // table (measured, dynamic mode, 100 seeds: right placement 30 % → 75 %). Tasks 1 and 3
+        // table (measured, dynamic mode, 100 seeds: right placement 30 % → 92 %). Tasks 1 and 3
         // keep the bolt's yaw (task 1 measured: smallest turn 83 / 79 %, yaw kept 95 / 95 %,
         // with the turn bounded 94 / 91 % placement).
         let bolt_on_plate = (self.task, side) == (TaskId::BeamPlate, Side::Right);
