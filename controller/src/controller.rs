@@ -160,7 +160,7 @@ impl IkLine {
         let per_cycle = speed_m_s * dt;
         let by_length = if per_cycle > 0.0 { length / per_cycle } else { 1.0 };
         let by_turn = match turn_speed_rad_s {
-            Some(speed) if speed * dt > 0.0 => turn_angle(&start, &goal) / (speed * dt),
+            Some(speed) if speed * dt > 0.0 => marc_ik::path::turn_angle(&start, &goal) / (speed * dt),
             _ => 0.0,
         };
         let cycles = if by_length.is_finite() && by_turn.is_finite() {
@@ -211,14 +211,6 @@ impl IkLine {
         self.done >= self.cycles
             && ((arrived && settled) || self.done >= self.cycles.saturating_add(LINE_SETTLE_CYCLES))
     }
-}
-
-/// The angle of the turn from `a`'s rotation to `b`'s, rad (cos from the trace of the relative
-/// rotation, sin from its skew part: atan2 is accurate at both ends, where acos is not).
-fn turn_angle(a: &Pose<f32>, b: &Pose<f32>) -> f32 {
-    let rel = a.rotation.matrix().transpose() * b.rotation.matrix();
-    let skew = Vector3::new(rel.m32 - rel.m23, rel.m13 - rel.m31, rel.m21 - rel.m12);
-    libm::atan2f(0.5 * skew.norm(), 0.5 * (rel.trace() - 1.0))
 }
 
 /// The smallest turn that stands the axis (z column) of `r_obj` upright, either way up,
@@ -1150,21 +1142,12 @@ mod tests {
                 let smallest = tilt.min(core::f32::consts::PI - tilt);
                 let identity = Pose::identity();
                 let turned = Pose::from_parts(nalgebra::Translation3::identity(), turn);
-                assert!((turn_angle(&identity, &turned) - smallest).abs() < 1e-4, "{i} {j}");
+                assert!((marc_ik::path::turn_angle(&identity, &turned) - smallest).abs() < 1e-4, "{i} {j}");
                 cases += 1;
             }
         }
         assert_eq!(cases, 384);
         assert_eq!(upright_turn(&nalgebra::Rotation3::identity()), nalgebra::Rotation3::identity());
-    }
-
-    #[test]
-    fn turn_angle_is_accurate_near_no_turn_and_half_a_turn() {
-        let identity = Pose::identity();
-        for angle in [1e-4f32, 0.01, 1.0, 3.0, core::f32::consts::PI - 1e-3] {
-            let b = Pose::from_parts(nalgebra::Translation3::identity(), rotation([0.3, -0.5, 0.8], angle));
-            assert!((turn_angle(&identity, &b) - angle).abs() < 1e-5 * angle.max(1.0), "{angle}");
-        }
     }
 
     #[test]

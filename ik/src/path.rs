@@ -77,6 +77,13 @@ fn axis_angle<T: Real>(m: &Matrix3<T>) -> (Vector3<T>, T) {
     if n > T::zero() { (col / n, angle) } else { (Vector3::z(), angle) }
 }
 
+/// The angle of the turn from `a`'s rotation to `b`'s, rad, in [0, π] (atan2 of the relative
+/// rotation's skew part and trace: accurate near no turn and near half a turn, where acos of
+/// the trace is not). A turn whose skew part is under 1,000 ε reads as none.
+pub fn turn_angle<T: Real>(a: &Pose<T>, b: &Pose<T>) -> T {
+    axis_angle(&(a.rotation.matrix().transpose() * b.rotation.matrix())).1
+}
+
 /// Interpolates the pose a fraction `s` (0..=1) of the way from `a` to `b`: position linearly,
 /// rotation along the geodesic (constant angular velocity about a fixed axis).
 pub fn interpolate_pose<T: Real>(a: &Pose<T>, b: &Pose<T>, s: T) -> Pose<T> {

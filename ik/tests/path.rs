@@ -3,7 +3,11 @@
 mod common;
 
 use common::{Rng, left, pose_error};
-use marc_ik::{ARM_DOF, Branch, PathError, ToolFrame, cartesian_line, path::interpolate_pose, pose};
+use marc_ik::{
+    ARM_DOF, Branch, PathError, ToolFrame, cartesian_line,
+    path::{interpolate_pose, turn_angle},
+    pose,
+};
 use nalgebra::Vector3;
 
 #[test]
@@ -80,4 +84,17 @@ fn path_errors_are_reported() {
         cartesian_line(&arm, &q0, &turned, ToolFrame::Flange, 0.1, &mut one),
         Err(PathError::Discontinuous { index: 0 } | PathError::Waypoint { index: 0, .. })
     ));
+}
+
+#[test]
+fn turn_angle_is_accurate_near_no_turn_and_half_a_turn() {
+    let identity = pose::Pose::<f32>::identity();
+    let k = Vector3::new(0.3f32, -0.5, 0.8).normalize();
+    // (Below about 1e-4 rad in f32, 1,000 ulps of the skew part, a turn reads as none.)
+    for angle in [1e-3f32, 0.01, 1.0, 3.0, core::f32::consts::PI - 1e-3] {
+        let b = pose::pose(pose::rot_axis(&k, angle), Vector3::zeros());
+        assert!((turn_angle(&identity, &b) - angle).abs() < 1e-5 * angle.max(1.0), "{angle}");
+        // Either way round (the same angle to rounding, not to the bit).
+        assert!((turn_angle(&b, &identity) - angle).abs() < 1e-5 * angle.max(1.0), "{angle}");
+    }
 }
