@@ -110,11 +110,12 @@ fn box_transport_bundle_kinematic_with_the_filter() {
 fn bolt_handover_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BoltHandover, Fidelity::Dynamic, 30);
     // Measured on these 30 seeds: pick-up 100 / 100 % (the left's pick, the right's receipt),
-    // placement 100 / 80 % (the hand-over 30/30; the bolt installed 24/30: the others tipped
-    // over on the beam when let go, or were dropped on the way), one self-collision (the
-    // left fingers touching the right ones, seed 1,000,000), no fallback.
+    // placement 100 / 97 % (the hand-over 30/30; the bolt installed 29/30: seed 1,000,014's
+    // receipt ends too late), one self-collision (the left fingers touching the right ones,
+    // seed 1,000,000), no fallback. Before the place line was checked on the wrist's branch
+    // and started again for a bolt not upright: 24/30 installed.
     assert!(t.picked[0] >= 29 && t.picked[1] >= 29, "{t:?}");
-    assert!(t.placed[0] >= 29 && t.placed[1] >= 22, "{t:?}");
+    assert!(t.placed[0] >= 29 && t.placed[1] >= 28, "{t:?}");
     assert!(t.self_collisions <= 1, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }
@@ -122,9 +123,10 @@ fn bolt_handover_bundle_dynamic_with_the_filter() {
 #[test]
 fn bolt_handover_bundle_kinematic_with_the_filter() {
     let t = evaluate(TaskId::BoltHandover, Fidelity::Kinematic, 20);
-    // Measured on these 20 seeds: pick-up 100 / 100 %, placement 100 / 80 % (20/20, 16/20).
+    // Measured on these 20 seeds: pick-up 100 / 100 %, placement 100 / 100 % (was 100 / 80 %
+    // before the place line's branch check and restart).
     assert!(t.picked[0] >= 19 && t.picked[1] >= 19, "{t:?}");
-    assert!(t.placed[0] >= 19 && t.placed[1] >= 14, "{t:?}");
+    assert!(t.placed[0] >= 19 && t.placed[1] >= 19, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }

@@ -72,6 +72,31 @@ pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.10;
 pub const BOX_PREGRASP_SPEED_FRACTION: f32 = 0.5;
 /// Task 4: the grasp pose's elbow (joint 4) must be bent at least this much, rad.
 pub const BOX_ELBOW_MARGIN_RAD: f32 = 0.5;
+/// Task 3's place line: the turns of the bolt about the vertical tried, in order, when the
+/// line as chosen cannot be followed on the wrist's branch, rad (the bolt is round: any turn
+/// about its axis places it as well).
+pub const PLACE_YAW_CANDIDATES_RAD: [f32; 8] = [
+    0.0,
+    core::f32::consts::FRAC_PI_4,
+    -core::f32::consts::FRAC_PI_4,
+    core::f32::consts::FRAC_PI_2,
+    -core::f32::consts::FRAC_PI_2,
+    3.0 * core::f32::consts::FRAC_PI_4,
+    -3.0 * core::f32::consts::FRAC_PI_4,
+    core::f32::consts::PI,
+];
+/// Task 3: most times a right-arm place line starts again because the bolt was not upright
+/// at its end.
+pub const MAX_PLACE_RETRIES: u8 = 2;
+/// Task 3: the bolt counts as upright at the end of a place line within this of vertical, rad
+/// (the evaluation counts a placement within 0.2 rad).
+pub const PLACE_UPRIGHT_TOLERANCE_RAD: f32 = 0.1;
+/// Points at which a candidate place line is solved on the wrist's branch to check it. The
+/// cycle a task-3 place line starts in solves at most 16 candidates at these points (96 IK
+/// solves; usually the first candidate, 6).
+pub const PLACE_CHECK_WAYPOINTS: usize = 6;
+/// Largest joint step between two checked points of a followable place line, rad.
+pub const PLACE_CHECK_MAX_STEP_RAD: f32 = 0.8;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -240,6 +265,9 @@ struct ArmState {
     increment: [f32; ARM_DOF],
     /// Task 4: the pre-grasp configuration found when the grasp began.
     pregrasp_q: Option<[f32; ARM_DOF]>,
+    /// Place lines started again from where the arm is, after one ended with the object not
+    /// upright in the grip.
+    place_retries: u8,
 }
 
 impl ArmState {
@@ -250,6 +278,7 @@ impl ArmState {
         gripper_closed: false,
         increment: [0.0; ARM_DOF],
         pregrasp_q: None,
+        place_retries: 0,
     };
 }
 
@@ -525,6 +554,35 @@ impl<'a> Controller<'a> {
                     st.phase = Phase::Hold;
                 }
             }
+        }
+        // Task 3's right arm: a place line that has ended with the bolt not upright (it turns
+        // in the fingers, which hold it by one end) starts again from where the arm is, aimed
+        // by the bolt as it is measured now (measured, dynamic mode: bolts let go 0.3 rad off
+        // upright fell over).
+        for side in Side::ALL {
+            let st = side.of(&self.state);
+            let Some(line) = st.line else { continue };
+            let tip_pose = side.of(&tips);
+            let tol = self.phase_params.place_tolerance_m;
+            if (self.task, side) != (TaskId::BoltHandover, Side::Right)
+                || st.phase != Phase::Place
+                || st.place_retries >= MAX_PLACE_RETRIES
+                || !line.finished(&tip_pose.translation.vector, side.of(&frame.arm_qdot), tol)
+            {
+                continue;
+            }
+            let upright = frame.objects.first().is_some_and(|o| {
+                let [_, x, y, _] = o.rotation;
+                libm::fabsf(1.0 - 2.0 * (x * x + y * y)) >= libm::cosf(PLACE_UPRIGHT_TOLERANCE_RAD)
+            });
+            if upright {
+                continue;
+            }
+            let (_, target) = self.object_and_target(side, frame, &tips[0].translation.vector);
+            let again = self.place_line(tip_pose, side, frame, target);
+            let st = side.of_mut(&mut self.state);
+            st.line = Some(again);
+            st.place_retries += 1;
         }
         // Phase machine: events from this frame, transitions from the phases as they were.
         let before = self.state.map(|s| s.phase);
@@ -970,27 +1028,73 @@ impl<'a> Controller<'a> {
         // halfway in 21 of 30 episodes).
         let plain = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
         let flipped = plain * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), core::f32::consts::PI);
-        let correction = if bolt_on_plate {
-            upright_turn(&r_obj)
+        // The turn that stands the object up as chosen, and the other way up.
+        let (correction, other_way_up) = if bolt_on_plate {
+            (upright_turn(&r_obj), None)
         } else {
-            let upright = if handed_over {
+            let flipped_first = if handed_over {
                 let axis = tip.rotation.matrix().column(2).into_owned();
                 let down = |u: &nalgebra::Rotation3<f32>| (u * r_obj.inverse() * axis).z;
-                if down(&plain) <= down(&flipped) { plain } else { flipped }
-            } else if r_obj[(2, 2)] >= 0.0 {
-                plain
+                down(&plain) > down(&flipped)
             } else {
-                flipped
+                r_obj[(2, 2)] < 0.0
             };
-            upright * r_obj.inverse()
+            let (first, second) = if flipped_first { (flipped, plain) } else { (plain, flipped) };
+            (first * r_obj.inverse(), Some(second * r_obj.inverse()))
         };
         let p_obj = Vector3::from(object.position);
-        let offset = correction * (p_obj - tip.translation.vector);
-        let goal_rotation = correction * tip.rotation;
         // The object is let go just above its target: pressed onto the surface by the arm, it
         // pivots in the grip and tips over once released (measured, dynamic mode).
         let above = Vector3::from(target) + Vector3::z() * PLACE_CLEARANCE_M;
-        let goal = Pose::from_parts(nalgebra::Translation3::from(above - offset), goal_rotation);
+        // The gripper turned by `c` about the object's centre, which ends at `above`.
+        let goal_for = |c: &nalgebra::Rotation3<f32>| {
+            let offset = c * (p_obj - tip.translation.vector);
+            Pose::from_parts(nalgebra::Translation3::from(above - offset), c * tip.rotation)
+        };
+        let mut goal = goal_for(&correction);
+        // Task 3's bolt stands the same way turned about the vertical, or the other way up:
+        // where the line as chosen cannot be followed on the arm's wrist branch, the first of
+        // those that can is taken (measured, dynamic mode: the wrist reached joint 5's limit
+        // near the line's end, the IK flipped the wrist, and the swing threw the bolt).
+        if let (true, Some(other_way_up)) = (handed_over, other_way_up) {
+            let q = side.of(&frame.arm_q);
+            let arm = side.of(self.filter.arms());
+            // Solved on the branch at every check point, within the limits less the filter's
+            // joint margin (which would stop the turn short of upright: measured, the bolt let
+            // go 0.3 rad tilted with joint 7 held at its margin).
+            let margin = self.filter.config().joint_margin;
+            let inside = |w: &[f32; ARM_DOF]| {
+                w.iter()
+                    .zip(arm.lower_limits().iter().zip(arm.upper_limits().iter()))
+                    .all(|(&x, (&lo, &hi))| x >= lo + margin && x <= hi - margin)
+            };
+            let followable = |g: &Pose<f32>| {
+                let mut waypoints = [[0.0f32; ARM_DOF]; PLACE_CHECK_WAYPOINTS];
+                marc_ik::path::cartesian_line(
+                    arm,
+                    q,
+                    g,
+                    ToolFrame::Fingertips,
+                    PLACE_CHECK_MAX_STEP_RAD,
+                    &mut waypoints,
+                )
+                .is_ok()
+                    && waypoints.iter().all(inside)
+            };
+            if !followable(&goal) {
+                let ups = [correction, other_way_up];
+                let found = ups.iter().enumerate().find_map(|(u, up)| {
+                    PLACE_YAW_CANDIDATES_RAD.iter().skip(usize::from(u == 0)).find_map(|&yaw| {
+                        let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+                        let g = goal_for(&(turn * up));
+                        followable(&g).then_some(g)
+                    })
+                });
+                if let Some(g) = found {
+                    goal = g;
+                }
+            }
+        }
         // Task 3's right gripper also turns the bolt upright from lying in its fingers
         // (measured, dynamic mode: timed by its 0.1 m length alone, the wrist lagged the turn,
         // the line ended short of its goal and the bolt was let go tilted 1-1.5 rad, 0.1-0.15 m

@@ -31,7 +31,7 @@ fn main() {
             let tip = w.tools().fingertips[arm].translation.vector;
             let other = w.tools().fingertips[1 - arm].translation.vector;
             println!(
-                "t {:.2} meas {:.3} ph {:?} grip {:?} obj [{:.3} {:.3} {:.3}] tilt {:.3} tip [{:.3} {:.3} {:.3}] other [{:.3} {:.3} {:.3}] contacts {:?} qd {:.2?} dmin {:.3} int {}",
+                "t {:.2} meas {:.3} ph {:?} grip {:?} obj [{:.3} {:.3} {:.3}] tilt {:.3} tip [{:.3} {:.3} {:.3}] other [{:.3} {:.3} {:.3}] contacts {:?} q {:.2?} qd {:.2?} dmin {:.3} int {}",
                 w.time_s(),
                 f.arm_qdot[arm].iter().fold(0.0f32, |m, v| m.max(v.abs())),
                 cmd.status.phases,
@@ -47,6 +47,7 @@ fn main() {
                 other.y,
                 other.z,
                 w.contacts(),
+                f.arm_q[arm],
                 cmd.arm_qdot[arm],
                 cmd.status.smallest_distance_m,
                 cmd.status.intervened
