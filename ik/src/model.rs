@@ -437,13 +437,15 @@ impl Chain64 {
         let parallel = |a: &Vector3<f64>, b: &Vector3<f64>| a.cross(b).norm() < DIRECTION_TOLERANCE;
         let perpendicular = |a: &Vector3<f64>, b: &Vector3<f64>| a.dot(b).abs() < DIRECTION_TOLERANCE;
         let line = dir[0];
-        for i in [2usize, 4, 6] {
-            if !parallel(&dir[i], &line) {
+        // Axes 3, 5, 7 (i = 2, 4, 6) first, then 2, 4, 6 (i = 1, 3, 5). Iterators, not an index
+        // array: at opt-level "s" the index array was not unrolled and left a bounds check.
+        for (i, d) in dir.iter().enumerate().skip(2).step_by(2) {
+            if !parallel(d, &line) {
                 return Err(ModelError::AxisNotSrs { joint: (i + 1) as u8 });
             }
         }
-        for i in [1usize, 3, 5] {
-            if !perpendicular(&dir[i], &line) {
+        for (i, d) in dir.iter().enumerate().skip(1).step_by(2) {
+            if !perpendicular(d, &line) {
                 return Err(ModelError::AxisNotSrs { joint: (i + 1) as u8 });
             }
         }

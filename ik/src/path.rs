@@ -66,13 +66,16 @@ fn axis_angle<T: Real>(m: &Matrix3<T>) -> (Vector3<T>, T) {
     }
     // Half a turn: (M + I) / 2 = k kᵀ; take the best-conditioned column.
     let sym = (m + Matrix3::identity()) * half;
-    let mut best = 0;
-    for i in 1..3 {
-        if sym[(i, i)] > sym[(best, best)] {
-            best = i;
+    // The column with the largest diagonal entry (the first on ties), by constant indices: a
+    // `column(best)` of a computed `best` left a panic path at opt-level "s".
+    let column = |j: usize| Vector3::new(sym[(0, j)], sym[(1, j)], sym[(2, j)]);
+    let mut best = (sym[(0, 0)], column(0));
+    for (diagonal, col) in [(sym[(1, 1)], column(1)), (sym[(2, 2)], column(2))] {
+        if diagonal > best.0 {
+            best = (diagonal, col);
         }
     }
-    let col = sym.column(best).into_owned();
+    let col = best.1;
     let n = col.norm();
     if n > T::zero() { (col / n, angle) } else { (Vector3::z(), angle) }
 }

@@ -489,8 +489,10 @@ impl<'m, T: Real> SwivelSolver<'m, T> {
                 let num = entry(a, b, c, ni);
                 let den = entry(a, b, c, di).map(|x| x * ds);
                 // θ = limit  ⇔  N cos(limit) − D sin(limit) = 0 (on one of the two half-lines).
+                // Destructured, not indexed: no bounds check survives at opt-level "s".
+                let ([n0, n1, n2], [d0, d1, d2]) = (num, den);
                 for (sl, cl) in [(sin_lo, cos_lo), (sin_hi, cos_hi)] {
-                    add_roots([0, 1, 2].map(|i| num[i] * cl - den[i] * sl), &mut points);
+                    add_roots([n0 * cl - d0 * sl, n1 * cl - d1 * sl, n2 * cl - d2 * sl], &mut points);
                 }
                 [num, den]
             }
@@ -635,12 +637,14 @@ impl<T: Real> ArmModel<T> {
         };
         // Lower bound of each branch's distance; visit in increasing order (the own branch, bound
         // 0, first: it is usually the answer and then prunes the other seven).
+        // q2, q4, q6 destructured, not indexed: no bounds check survives at opt-level "s".
+        let [_, q2, _, q4, _, q6, _] = *q_current;
         let mut order = Branch::ALL.map(|b| {
             let flipped = b.0 ^ own.0;
             let mut bound = T::zero();
-            for (bit, j) in [(1u8, 1usize), (2, 3), (4, 5)] {
+            for (bit, qj) in [(1u8, q2), (2, q4), (4, q6)] {
                 if flipped & bit != 0 {
-                    bound += q_current[j] * q_current[j];
+                    bound += qj * qj;
                 }
             }
             (bound, b)

@@ -530,7 +530,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     fn is_active(&self, c: ConstraintId, n: usize) -> bool {
         let c = c as usize;
         if c < 2 * n {
-            self.active_bounds[c / 2] & (1 << (c % 2)) != 0
+            self.active_bounds.get(c / 2).is_some_and(|&f| f & (1 << (c % 2)) != 0)
         } else {
             self.active_rows.get(c - 2 * n).copied().unwrap_or(false)
         }
@@ -539,10 +539,12 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     fn set_active(&mut self, c: ConstraintId, n: usize, on: bool) {
         let c = c as usize;
         if c < 2 * n {
-            if on {
-                self.active_bounds[c / 2] |= 1 << (c % 2);
-            } else {
-                self.active_bounds[c / 2] &= !(1 << (c % 2));
+            if let Some(f) = self.active_bounds.get_mut(c / 2) {
+                if on {
+                    *f |= 1 << (c % 2);
+                } else {
+                    *f &= !(1 << (c % 2));
+                }
             }
         } else if let Some(r) = self.active_rows.get_mut(c - 2 * n) {
             *r = on;
@@ -552,7 +554,9 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     fn ignore(&mut self, c: ConstraintId, n: usize) {
         let c = c as usize;
         if c < 2 * n {
-            self.ignored_bounds[c / 2] |= 1 << (c % 2);
+            if let Some(f) = self.ignored_bounds.get_mut(c / 2) {
+                *f |= 1 << (c % 2);
+            }
         } else if let Some(r) = self.ignored_rows.get_mut(c - 2 * n) {
             *r = true;
         }
@@ -561,7 +565,7 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     fn is_ignored(&self, c: ConstraintId, n: usize) -> bool {
         let c = c as usize;
         if c < 2 * n {
-            self.ignored_bounds[c / 2] & (1 << (c % 2)) != 0
+            self.ignored_bounds.get(c / 2).is_none_or(|&f| f & (1 << (c % 2)) != 0)
         } else {
             self.ignored_rows.get(c - 2 * n).copied().unwrap_or(true)
         }
@@ -631,30 +635,35 @@ impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     /// Givens rotations on columns q..n of J that zero `d[q+1..n]`; then `d[..=q]` is the new
     /// column of R. Returns `false` for a dependent constraint (nothing added).
     fn add_constraint(&mut self, d: &mut [T; N], q: usize, n: usize) -> bool {
+        // `q < n ≤ N` by the caller; the `min` and the checked accesses say so to the compiler
+        // (at opt-level "s" it did not see `n ≤ N` here and kept a bounds check).
+        let n = n.min(N);
         for k in (q + 1..n).rev() {
-            let (a, b) = (d[k - 1], d[k]);
+            let (Some(&a), Some(&b)) = (d.get(k - 1), d.get(k)) else { continue };
             if b == T::zero() {
                 continue;
             }
+            let Ok([dk0, dk1]) = d.get_disjoint_mut([k - 1, k]) else { continue };
+            let Ok([jk0, jk1]) = self.jt.get_disjoint_mut([k - 1, k]) else { continue };
             let h = givens_norm(a, b);
             let (c, s) = (a / h, b / h);
-            d[k - 1] = h;
-            d[k] = T::zero();
-            for i in 0..n {
-                let (t1, t2) = (self.jt[k - 1][i], self.jt[k][i]);
-                self.jt[k - 1][i] = c * t1 + s * t2;
-                self.jt[k][i] = c * t2 - s * t1;
+            *dk0 = h;
+            *dk1 = T::zero();
+            for (t1, t2) in jk0.iter_mut().zip(jk1.iter_mut()).take(n) {
+                let (a1, a2) = (*t1, *t2);
+                *t1 = c * a1 + s * a2;
+                *t2 = c * a2 - s * a1;
             }
         }
         // |d[q]|² = ‖d[q..n]‖² = zᵀñ_p, which the caller checked is not zero: never dependent.
-        if d[q] == T::zero() {
+        if d.get(q).is_none_or(|&dq| dq == T::zero()) {
             return false;
         }
-        for i in 0..=q {
-            self.r[i][q] = d[i];
-        }
-        for i in q + 1..n {
-            self.r[i][q] = T::zero();
+        // Column q of R: d[..=q] above the diagonal and on it, zero below (rows q+1..n).
+        for (i, (row, &di)) in self.r.iter_mut().zip(d.iter()).enumerate().take(n.max(q + 1)) {
+            if let Some(x) = row.get_mut(q) {
+                *x = if i <= q { di } else { T::zero() };
+            }
         }
         true
     }
