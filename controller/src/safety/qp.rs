@@ -93,6 +93,9 @@ pub struct QpProblem<T, const N: usize, const M: usize> {
 
 impl<T: Real, const N: usize, const M: usize> QpProblem<T, N, M> {
     /// An empty problem with `n` variables: unit weights, zero reference, no bounds, no rows.
+    // `inline`: at the firmware's opt-level "s" the controller's boot then builds the 5 KB
+    // problem in place, not in a temporary (controller/firmware/README.md, RAM).
+    #[inline]
     pub fn new(n: usize) -> Self {
         Self {
             n: if n > N { N } else { n },
@@ -241,6 +244,8 @@ impl<T: Real, const N: usize, const M: usize> Default for QpSolver<T, N, M> {
 
 impl<T: Real, const N: usize, const M: usize> QpSolver<T, N, M> {
     /// A solver with the given settings.
+    // `inline`: as `QpProblem::new`, for the 7 KB solver.
+    #[inline]
     pub fn new(settings: QpSettings<T>) -> Self {
         let z = T::zero();
         Self {
