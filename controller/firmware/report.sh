@@ -3,6 +3,7 @@
 #
 # Tool, first found: `cargo size` (cargo-binutils + rustup's llvm-tools), arm-none-eabi-size
 # (Debian's binutils-arm-none-eabi), llvm-size, readelf (binutils: reads ARM ELF too).
+# Exits 1 when the flash total is over FLASH_BUDGET (bytes; default 262,144, a 256 KiB part).
 # Usage: controller/firmware/report.sh [--no-build]
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -47,3 +48,13 @@ printf '  %-14s %8d\n' .vector_table "$vt" .text "$text" .rodata "$rodata" .data
 printf '  %-14s %8d  (vector table + text + rodata + data)\n' flash $((vt + text + rodata + data))
 printf '  %-14s %8d  (data + bss + uninit; the stack is the rest of RAM)\n' "static RAM" \
     $((data + bss + uninit))
+
+# The flash goal: a 256 KiB Cortex-M4F part (override with FLASH_BUDGET=bytes). The example
+# holds everything `panic_never` holds and the reporting besides, so it is the one checked.
+budget=${FLASH_BUDGET:-262144}
+flash=$((vt + text + rodata + data))
+if ((flash > budget)); then
+    echo "flash $flash B is over the budget of $budget B by $((flash - budget)) B" >&2
+    exit 1
+fi
+echo "  within the flash budget of $budget B ($((budget - flash)) B to spare)"
