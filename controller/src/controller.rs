@@ -1056,17 +1056,19 @@ impl<'a> Controller<'a> {
         // where the line as chosen cannot be followed on the arm's wrist branch, the first of
         // those that can is taken (measured, dynamic mode: the wrist reached joint 5's limit
         // near the line's end, the IK flipped the wrist, and the swing threw the bolt).
-        if let (true, Some(other_way_up)) = (handed_over, other_way_up) {
+        if handed_over {
             let q = side.of(&frame.arm_q);
             let arm = side.of(self.filter.arms());
             // Solved on the branch at every check point, within the limits less the filter's
             // joint margin (which would stop the turn short of upright: measured, the bolt let
-            // go 0.3 rad tilted with joint 7 held at its margin).
+            // go 0.3 rad tilted with joint 7 held at its margin), or no deeper into the margin
+            // than the arm already is.
             let margin = self.filter.config().joint_margin;
             let inside = |w: &[f32; ARM_DOF]| {
                 w.iter()
+                    .zip(q.iter())
                     .zip(arm.lower_limits().iter().zip(arm.upper_limits().iter()))
-                    .all(|(&x, (&lo, &hi))| x >= lo + margin && x <= hi - margin)
+                    .all(|((&x, &x0), (&lo, &hi))| x >= (lo + margin).min(x0) && x <= (hi - margin).max(x0))
             };
             let followable = |g: &Pose<f32>| {
                 let mut waypoints = [[0.0f32; ARM_DOF]; PLACE_CHECK_WAYPOINTS];
@@ -1082,8 +1084,8 @@ impl<'a> Controller<'a> {
                     && waypoints.iter().all(inside)
             };
             if !followable(&goal) {
-                let ups = [correction, other_way_up];
-                let found = ups.iter().enumerate().find_map(|(u, up)| {
+                let ups = [Some(correction), other_way_up];
+                let found = ups.iter().flatten().enumerate().find_map(|(u, up)| {
                     PLACE_YAW_CANDIDATES_RAD.iter().skip(usize::from(u == 0)).find_map(|&yaw| {
                         let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
                         let g = goal_for(&(turn * up));
