@@ -253,6 +253,20 @@ fn upright_turn(r_obj: &nalgebra::Rotation3<f32>) -> nalgebra::Rotation3<f32> {
     }
 }
 
+/// The place lines checked on the wrist's branch before they start and started again when the
+/// bolt is not upright at their end: the bolts of task 1 and task 3's right arm.
+fn replans_place_line(task: TaskId, side: Side) -> bool {
+    matches!((task, side), (TaskId::BoltPickPlace, _) | (TaskId::BoltHandover, Side::Right))
+}
+
+/// The index in the frame's objects of what `side` carries to its target.
+fn carried_object(task: TaskId, side: Side) -> usize {
+    match (task, side) {
+        (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Right) => 1,
+        _ => 0,
+    }
+}
+
 /// One arm's phase-machine state.
 #[derive(Clone, Copy, Debug)]
 struct ArmState {
@@ -564,14 +578,14 @@ impl<'a> Controller<'a> {
             let Some(line) = st.line else { continue };
             let tip_pose = side.of(&tips);
             let tol = self.phase_params.place_tolerance_m;
-            if (self.task, side) != (TaskId::BoltHandover, Side::Right)
+            if !replans_place_line(self.task, side)
                 || st.phase != Phase::Place
                 || st.place_retries >= MAX_PLACE_RETRIES
                 || !line.finished(&tip_pose.translation.vector, side.of(&frame.arm_qdot), tol)
             {
                 continue;
             }
-            let upright = frame.objects.first().is_some_and(|o| {
+            let upright = frame.objects.get(carried_object(self.task, side)).is_some_and(|o| {
                 let [_, x, y, _] = o.rotation;
                 libm::fabsf(1.0 - 2.0 * (x * x + y * y)) >= libm::cosf(PLACE_UPRIGHT_TOLERANCE_RAD)
             });
@@ -998,11 +1012,9 @@ impl<'a> Controller<'a> {
     /// the beam, task 2's bolt by the smallest turn, slowly), and the object's centre, not the
     /// fingertip centre, ends on the target.
     fn place_line(&self, tip: &Pose<f32>, side: Side, frame: &SensorFrame, target: [f32; 3]) -> IkLine {
-        let k = match (self.task, side) {
-            (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Right) => 1,
-            _ => 0,
+        let Some(object) = frame.objects.get(carried_object(self.task, side)) else {
+            return self.line_to(tip, target);
         };
-        let Some(object) = frame.objects.get(k) else { return self.line_to(tip, target) };
         let [w, x, y, z] = object.rotation;
         let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
         let r_obj = q.to_rotation_matrix();
@@ -1056,7 +1068,7 @@ impl<'a> Controller<'a> {
         // where the line as chosen cannot be followed on the arm's wrist branch, the first of
         // those that can is taken (measured, dynamic mode: the wrist reached joint 5's limit
         // near the line's end, the IK flipped the wrist, and the swing threw the bolt).
-        if handed_over {
+        if replans_place_line(self.task, side) {
             let q = side.of(&frame.arm_q);
             let arm = side.of(self.filter.arms());
             // Solved on the branch at every check point, within the limits less the filter's
