@@ -47,10 +47,10 @@ fn evaluate(task: TaskId, fidelity: Fidelity, episodes: u64) -> Tally {
 #[test]
 fn bolt_pick_place_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BoltPickPlace, Fidelity::Dynamic, 30);
-    // Measured on these 30 seeds: pick-up 97 / 100 %, placement 97 / 93 % (29/30, 30/30,
-    // 29/30, 28/30), no self-collision, no fallback.
+    // Measured on these 30 seeds: pick-up 97 / 100 %, placement 97 / 97 % (29/30, 30/30,
+    // 29/30, 29/30), no self-collision, no fallback.
     assert!(t.picked[0] >= 28 && t.picked[1] >= 29, "{t:?}");
-    assert!(t.placed[0] >= 27 && t.placed[1] >= 26, "{t:?}");
+    assert!(t.placed[0] >= 28 && t.placed[1] >= 28, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }

@@ -72,8 +72,8 @@ pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.10;
 pub const BOX_PREGRASP_SPEED_FRACTION: f32 = 0.5;
 /// Task 4: the grasp pose's elbow (joint 4) must be bent at least this much, rad.
 pub const BOX_ELBOW_MARGIN_RAD: f32 = 0.5;
-/// Task 3's place line: the turns of the bolt about the vertical tried, in order, when the
-/// line as chosen cannot be followed on the wrist's branch, rad (the bolt is round: any turn
+/// Task 1's and task 3's bolt place lines: the turns of the bolt about the vertical tried, in
+/// order, when the line as chosen cannot be followed without a wrist flip, rad (the bolt is round: any turn
 /// about its axis places it as well).
 pub const PLACE_YAW_CANDIDATES_RAD: [f32; 8] = [
     0.0,
@@ -91,12 +91,15 @@ pub const MAX_PLACE_RETRIES: u8 = 2;
 /// Task 3: the bolt counts as upright at the end of a place line within this of vertical, rad
 /// (the evaluation counts a placement within 0.2 rad).
 pub const PLACE_UPRIGHT_TOLERANCE_RAD: f32 = 0.1;
-/// Points at which a candidate place line is solved on the wrist's branch to check it. The
-/// cycle a task-3 place line starts in solves at most 16 candidates at these points (96 IK
-/// solves; usually the first candidate, 6).
+/// Points at which a candidate place line is solved (each with `solve_nearest` from the
+/// previous point's solution, as the cycle follows the line) to check it. The cycle a checked
+/// place line starts in solves at most 16 candidates at these points (96 IK solves; usually
+/// the first candidate, 6).
 pub const PLACE_CHECK_WAYPOINTS: usize = 6;
-/// Largest joint step between two checked points of a followable place line, rad.
-pub const PLACE_CHECK_MAX_STEP_RAD: f32 = 0.8;
+/// Largest joint step between two checked points of a followable place line, rad: a wrist
+/// that flips or swings through its singularity (q6 near 0) jumps by more. Measured, task 1,
+/// 1,000 dynamic seeds, right placement: 0.5 rad 90 %, 0.8 92 %, 1.2 94 %, 1.6 93 %.
+pub const PLACE_CHECK_MAX_STEP_RAD: f32 = 1.2;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -253,7 +256,7 @@ fn upright_turn(r_obj: &nalgebra::Rotation3<f32>) -> nalgebra::Rotation3<f32> {
     }
 }
 
-/// The place lines checked on the wrist's branch before they start and started again when the
+/// The place lines checked for wrist flips before they start and started again when the
 /// bolt is not upright at their end: the bolts of task 1 and task 3's right arm.
 fn replans_place_line(task: TaskId, side: Side) -> bool {
     matches!((task, side), (TaskId::BoltPickPlace, _) | (TaskId::BoltHandover, Side::Right))
@@ -1064,14 +1067,15 @@ impl<'a> Controller<'a> {
             Pose::from_parts(nalgebra::Translation3::from(above - offset), c * tip.rotation)
         };
         let mut goal = goal_for(&correction);
-        // Task 3's bolt stands the same way turned about the vertical, or the other way up:
-        // where the line as chosen cannot be followed on the arm's wrist branch, the first of
-        // those that can is taken (measured, dynamic mode: the wrist reached joint 5's limit
-        // near the line's end, the IK flipped the wrist, and the swing threw the bolt).
+        // A bolt stands the same way turned about the vertical, or the other way up: where the
+        // line as chosen cannot be followed without a jump of the joints, the first of those
+        // that can is taken (measured, task 3, dynamic mode: the wrist reached joint 5's limit
+        // near the line's end, the IK flipped the wrist, and the swing threw the bolt; task 1:
+        // the wrist swung through q6 = 0 with a bolt carried upside down).
         if replans_place_line(self.task, side) {
             let q = side.of(&frame.arm_q);
             let arm = side.of(self.filter.arms());
-            // Solved on the branch at every check point, within the limits less the filter's
+            // Solved at every check point within the limits less the filter's
             // joint margin (which would stop the turn short of upright: measured, the bolt let
             // go 0.3 rad tilted with joint 7 held at its margin), or no deeper into the margin
             // than the arm already is.
@@ -1083,17 +1087,23 @@ impl<'a> Controller<'a> {
                     .all(|((&x, &x0), (&lo, &hi))| x >= (lo + margin).min(x0) && x <= (hi - margin).max(x0))
             };
             let followable = |g: &Pose<f32>| {
-                let mut waypoints = [[0.0f32; ARM_DOF]; PLACE_CHECK_WAYPOINTS];
-                marc_ik::path::cartesian_line(
-                    arm,
-                    q,
-                    g,
-                    ToolFrame::Fingertips,
-                    PLACE_CHECK_MAX_STEP_RAD,
-                    &mut waypoints,
-                )
-                .is_ok()
-                    && waypoints.iter().all(inside)
+                let mut previous = *q;
+                (1..=PLACE_CHECK_WAYPOINTS).all(|k| {
+                    let s = k as f32 / PLACE_CHECK_WAYPOINTS as f32;
+                    let pose_k = marc_ik::path::interpolate_pose(tip, g, s);
+                    match arm.solve_nearest(&pose_k, ToolFrame::Fingertips, &previous) {
+                        Ok(sol) if sol.within_limits && inside(&sol.q) => {
+                            let step = sol
+                                .q
+                                .iter()
+                                .zip(previous.iter())
+                                .fold(0.0f32, |m, (&a, &b)| m.max(libm::fabsf(a - b)));
+                            previous = sol.q;
+                            step <= PLACE_CHECK_MAX_STEP_RAD
+                        }
+                        _ => false,
+                    }
+                })
             };
             if !followable(&goal) {
                 let ups = [Some(correction), other_way_up];
