@@ -26,7 +26,8 @@ use crate::safety::{
 };
 use crate::task::observation::{LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of};
 use crate::task::predicates::{
-    HANDOVER_GRASP_OFFSET_M, bar_grasp_rotation, bolt_half_point, distance, ready_for_ik, yaw_of,
+    HANDOVER_GRASP_OFFSET_M, RECEIVE_GRASP_OFFSET_M, bar_grasp_rotation, bolt_axis_point, bolt_half_point,
+    distance, ready_for_ik, yaw_of,
 };
 use crate::task::{
     ARM_ACTION_DIM, AgentRole, BEAM_PLATE_TARGET_YAW_RAD, OBS_DIM, POLICY_WIDTH, TaskId, WHEEL_ACTION_DIM,
@@ -972,7 +973,8 @@ impl<'a> Controller<'a> {
             (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Left) => (o(0), t(0)),
             (TaskId::BoltPickPlace | TaskId::BeamPlate, Side::Right) => (o(1), t(1)),
             // Task 3: the left gripper takes the standing bolt by its upper half, the right
-            // takes the half away from the left fingertips.
+            // takes the half away from the left fingertips, a little nearer its end
+            // ([`RECEIVE_GRASP_OFFSET_M`]).
             (TaskId::BoltHandover, Side::Left) => {
                 let [x, y, z] = bolt.0;
                 (bolt_half_point(bolt.0, bolt.1, [x, y, z + 1.0]), t(0))
@@ -980,7 +982,7 @@ impl<'a> Controller<'a> {
             (TaskId::BoltHandover, Side::Right) => {
                 let [cx, cy, cz] = bolt.0;
                 let away = [2.0 * cx - left_tip.x, 2.0 * cy - left_tip.y, 2.0 * cz - left_tip.z];
-                (bolt_half_point(bolt.0, bolt.1, away), t(1))
+                (bolt_axis_point(bolt.0, bolt.1, away, RECEIVE_GRASP_OFFSET_M), t(1))
             }
             // The handles are the grasp points; the lift goes straight up.
             (TaskId::BoxTransport, Side::Left) => (t(0), t(0)),

@@ -191,3 +191,78 @@ fn run_scenarios(config: FilterConfig<f64>, count: usize, seed: u64) {
     assert!(worst_table < d_safe + 0.01, "the table was never approached: {worst_table}");
     assert!(interventions > 1_000);
 }
+
+/// A link that has come inside the safety distance of the robot's own torso (the dynamic arm
+/// lags its command) is brought back out by the filter with no motion proposed: the barrier
+/// asks static-body gaps to reopen, not only to stop shrinking.
+#[test]
+fn a_link_inside_the_margin_of_the_torso_backs_out() {
+    let config = FilterConfig::<f64>::default_100hz();
+    let d_safe = config.safety_distance;
+    let arms =
+        [ArmModel::<f64>::new(&LEFT_ARM).expect("left"), ArmModel::<f64>::new(&RIGHT_ARM).expect("right")];
+    let torso = Shape::Cuboid(Cuboid {
+        pose: pose::pose(Matrix3::identity(), Vector3::new(0.25, 0.0, 0.525)),
+        half_extents: Vector3::new(0.10, 0.15, 0.125),
+    });
+    let to_torso = |q: &[f64; ARM_DOF]| {
+        capsules(&arms[1], q)
+            .iter()
+            .map(|c| proximity(&Shape::Capsule(*c), &torso).expect("capsule-box").distance)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut rng = Rng::new(0x70_250);
+    let mut tested = 0;
+    for _ in 0..200_000 {
+        if tested == 5 {
+            break;
+        }
+        let right: [f64; ARM_DOF] = core::array::from_fn(|j| {
+            let (lo, hi) = (arms[1].lower_limits()[j], arms[1].upper_limits()[j]);
+            rng.uniform(lo + 0.1, hi - 0.1)
+        });
+        let mut q = [READY, right];
+        let start = to_torso(&q[1]);
+        if !(0.004..0.012).contains(&start) {
+            continue;
+        }
+        let mut f = SafetyFilter::new(arms[0].clone(), arms[1].clone(), &SHIPPED_COLLISION_MODEL, config)
+            .expect("config");
+        let input = |q: [[f64; ARM_DOF]; 2]| FilterInput {
+            q,
+            qdot_ref: [[0.0; ARM_DOF]; 2],
+            qdot_prev: [[0.0; ARM_DOF]; 2],
+            base_ref: None,
+            base_prev: [0.0; 3],
+            obstacles: &[],
+            held: [None, None],
+            gripper_touches_obstacles: [false; 2],
+            hand_over: false,
+            arm_weight: [1.0; 2],
+        };
+        // Only states whose nearest pair is this link and the torso (nothing else to keep).
+        let first = f.filter(&input(q));
+        if (first.report.smallest_distance - start).abs() > 1e-9 {
+            continue;
+        }
+        tested += 1;
+        let mut last = start;
+        for _ in 0..100 {
+            let out = f.filter(&input(q));
+            assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::Solved);
+            for (qa, va) in q.iter_mut().zip(out.qdot.iter()) {
+                for (x, v) in qa.iter_mut().zip(va.iter()) {
+                    *x += v * config.dt;
+                }
+            }
+            let now = to_torso(&q[1]);
+            assert!(now >= last - 1e-4, "the gap shrank: {last} -> {now} (start {start})");
+            last = now;
+        }
+        assert!(
+            last > start + 0.005 && last >= d_safe - TOLERANCE_M,
+            "gap {start} -> {last}, d_safe {d_safe}"
+        );
+    }
+    assert_eq!(tested, 5, "found too few states near the torso");
+}

@@ -71,8 +71,17 @@ proptest! {
         let split = |v: [f64; 14]| -> [[f64; ARM_DOF]; 2] { [core::array::from_fn(|i| v[i]), core::array::from_fn(|i| v[i + 7])] };
         let input = FilterInput { q: split(q), qdot_ref: split(r), qdot_prev: [[0.0; ARM_DOF]; 2], base_ref: None, base_prev: [0.0; 3], obstacles: &[], held: [None, None], gripper_touches_obstacles: [false; 2], hand_over: false, arm_weight: [1.0; 2] };
         let out = f.filter(&input);
-        // Without acceleration limits zero velocity is always feasible: it must solve.
-        prop_assert_eq!(out.report.outcome, FilterOutcome::Solved);
+        // Without acceleration limits and with every pair outside the safety distance zero
+        // velocity is feasible: it must solve. Inside it, a link in the robot's own static
+        // bodies is asked to back out, which random states may not allow: then the brake.
+        if out.report.smallest_distance >= FilterConfig::<f64>::default_100hz().safety_distance {
+            prop_assert_eq!(out.report.outcome, FilterOutcome::Solved);
+        } else {
+            prop_assert!(matches!(out.report.outcome, FilterOutcome::Solved | FilterOutcome::Infeasible), "{:?}", out.report.outcome);
+            if out.report.outcome != FilterOutcome::Solved {
+                prop_assert!(out.report.intervened);
+            }
+        }
     }
 }
 

@@ -781,7 +781,16 @@ impl<T: Real> SafetyFilter<T> {
             add_motion(&mut row, p.a, &p.point_a, &p.normal, dt, &screws, base);
             add_motion(&mut row, p.b, &p.point_b, &p.normal, -dt, &screws, base);
             let excess = p.distance - c.safety_distance;
-            let rhs = if excess > T::zero() { -c.gamma * excess } else { T::zero() };
+            // Inside the safety distance the row asks only that the gap not shrink, except
+            // to the robot's own static bodies (deck, torso, mount), which it asks to reopen
+            // at the barrier's rate: measured, task 3's right wrist, under the left arm
+            // holding the bolt out, drifted into the torso 1 cm per second while "not
+            // shrinking" held in the command but not in the lagging dynamic arm (0.01
+            // self-collisions per episode over 1,000 dynamic episodes; 0.00 with this).
+            // Between arms and with scene obstacles reopening starved the arms (task 1, right
+            // placement 94 → 56 %, 8,849 fallback cycles).
+            let recover = matches!(p.b, Body::Static(_)) && excess < T::zero();
+            let rhs = if excess > T::zero() || recover { -c.gamma * excess } else { T::zero() };
             // One branch-free pass over the row (data-dependent jumps per entry, mispredicted
             // on signed data, cost more than the arithmetic): Σ|a| (finite check), max |a|,
             // and the minimum of a·q̇ over the box, min(a·lo, a·hi) = a·centre − |a|·half-width
@@ -808,6 +817,9 @@ impl<T: Real> SafetyFilter<T> {
             // Implied by the bounds: even the worst motion inside the speed / limit box cannot
             // close the gap this cycle (min over the box of a·q̇ ≥ b, after rounding). Exact
             // presolve: the optimum does not change, the QP gets smaller.
+            // A reopening row asks at most half of what the box allows this row alone (the
+            // most a·q̇ can be), so it never makes the problem infeasible on its own.
+            let rhs = if recover { min(rhs, max(T::zero(), half * (centre + spread))) } else { rhs };
             let worst = centre - spread - presolve_slack * scale;
             if worst >= rhs {
                 continue;

@@ -72,11 +72,26 @@ pub const HANDOVER_GRASP_OFFSET_M: f32 = 0.025;
 /// (same frame, m); `rotation` is the bolt's unit quaternion `(w, x, y, z)`, its axis the z
 /// axis. A `toward` on the bolt's mid-plane gives the end along +z.
 pub fn bolt_half_point(centre: [f32; 3], rotation: [f32; 4], toward: [f32; 3]) -> [f32; 3] {
+    bolt_axis_point(centre, rotation, toward, HANDOVER_GRASP_OFFSET_M)
+}
+
+/// Task 3: how far from the bolt's centre the right gripper takes it in the controller, m: 5 mm
+/// nearer the end than [`HANDOVER_GRASP_OFFSET_M`], away from the left fingers, which opened
+/// against the right ones as the hand-over ended. Measured with the filter's torso rule, 1,000
+/// dynamic seeds: self-collisions 0.01 per episode at 25 mm, 0.00 at 30 mm (placement 99 / 98 %
+/// at both; on the first 100 seeds 100 / 100 % at 25 mm, 97 / 97 % at 30 mm); at 35 mm
+/// receipts fell from 98 to 92 % (without that rule).
+pub const RECEIVE_GRASP_OFFSET_M: f32 = 0.030;
+
+/// The point on the bolt's axis `offset` (m) from its `centre` towards `toward` (same frame);
+/// `rotation` is the bolt's unit quaternion `(w, x, y, z)`, its axis the z axis. A `toward` on
+/// the bolt's mid-plane gives the point along +z.
+pub fn bolt_axis_point(centre: [f32; 3], rotation: [f32; 4], toward: [f32; 3], offset: f32) -> [f32; 3] {
     let [w, x, y, z] = rotation;
     // Third column of the rotation matrix of (w, x, y, z).
     let [ax, ay, az] = [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)];
     let ([cx, cy, cz], [tx, ty, tz]) = (centre, toward);
     let along = ax * (tx - cx) + ay * (ty - cy) + az * (tz - cz);
-    let s = if along < 0.0 { -HANDOVER_GRASP_OFFSET_M } else { HANDOVER_GRASP_OFFSET_M };
+    let s = if along < 0.0 { -offset } else { offset };
     [cx + s * ax, cy + s * ay, cz + s * az]
 }
