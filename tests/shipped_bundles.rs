@@ -90,9 +90,9 @@ fn beam_plate_bundle_kinematic_with_the_filter() {
 #[test]
 fn box_transport_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BoxTransport, Fidelity::Dynamic, 30);
-    // Measured on these 30 seeds: success 87 / 87 % (26/30; the four failures: the box knocked
-    // away while both arms approach, no grasp begun), no self-collision, no fallback.
-    assert!(t.success[0] >= 24 && t.success[1] >= 24, "{t:?}");
+    // Measured on these 30 seeds: success 100 / 100 % (30/30; 26/30 before the base closed in
+    // on handles out of reach, `Controller::box_closing`), no self-collision, no fallback.
+    assert!(t.success[0] >= 29 && t.success[1] >= 29, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }

@@ -72,6 +72,13 @@ pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.10;
 pub const BOX_PREGRASP_SPEED_FRACTION: f32 = 0.5;
 /// Task 4: the grasp pose's elbow (joint 4) must be bent at least this much, rad.
 pub const BOX_ELBOW_MARGIN_RAD: f32 = 0.5;
+/// Task 4: speed at which the controller drives the base towards the handles while both
+/// fingertips are near them but the grasp is out of reach, m/s.
+pub const BOX_CLOSING_SPEED_M_S: f32 = 0.15;
+/// Task 4: longest the base closes in, s (0.75 m at [`BOX_CLOSING_SPEED_M_S`]); then it stops
+/// and the arms keep holding. Measured, dynamic mode, seeds 1,000,000-1,000,999: the base
+/// closed in in 826 episodes, for at most 3.03 s (the arms' rise included).
+pub const BOX_CLOSING_MAX_S: f32 = 5.0;
 /// Task 3's place line: the turns of the bolt about the vertical tried, in order, when the
 /// line as chosen cannot be followed on the wrist's branch, rad (the bolt is round: any turn
 /// about its axis places it as well).
@@ -309,6 +316,12 @@ pub struct Controller<'a> {
     last_command: CommandFrame,
     /// Last cycle's filtered base twist `(vx, vy, ω)` (box task).
     last_base: [f32; 3],
+    /// Task 4: both fingertips have come near their handles while the grasp was out of reach;
+    /// the arms have risen above the handles and the controller drives the base towards them
+    /// until both grasps are reachable.
+    box_closing: bool,
+    /// Task 4: cycles the base has closed in for.
+    box_closing_cycles: u32,
     /// Each arm's held object as a capsule in its link-7 frame (constant: the fingertip frame
     /// is fixed in link 7), used while the arm holds it.
     held: [Option<Capsule<f32>>; 2],
@@ -397,6 +410,8 @@ impl<'a> Controller<'a> {
             previous: None,
             last_command: CommandFrame::default(),
             last_base: [0.0; 3],
+            box_closing: false,
+            box_closing_cycles: 0,
             held,
             filter_enabled: true,
             cycle: 0,
@@ -415,6 +430,12 @@ impl<'a> Controller<'a> {
         self.filter_enabled = enabled;
     }
 
+    /// Task 4: the arms hold above their handles while the base closes in (see
+    /// [`BOX_CLOSING_SPEED_M_S`]).
+    pub fn box_closing(&self) -> bool {
+        self.box_closing
+    }
+
     /// Current phase of an arm.
     pub fn phase(&self, side: Side) -> Phase {
         self.state.get(side.index()).map_or(Phase::Hold, |s| s.phase)
@@ -429,6 +450,8 @@ impl<'a> Controller<'a> {
         self.previous = None;
         self.last_command = CommandFrame::default();
         self.last_base = [0.0; 3];
+        self.box_closing = false;
+        self.box_closing_cycles = 0;
         self.cycle = 0;
         self.filter.reset();
     }
@@ -463,6 +486,7 @@ impl<'a> Controller<'a> {
         // (measured: box-transport arms ready 10 cm short of handles out of their reach, every
         // grasp line failing its IK at once).
         let mut may_start = [false; 2];
+        let mut box_near = [false; 2];
         for side in Side::ALL {
             if side.of(&self.state).phase != Phase::Approach {
                 continue;
@@ -483,7 +507,10 @@ impl<'a> Controller<'a> {
                 // of the handle, and the pre-grasp and grasp poses within the limits (no
                 // alignment: training grants the lift without it, and measured, policies
                 // waiting for it hovered at the handles and knocked the box away).
+                // While the base closes in, the arms have risen off their handles on purpose.
                 let near = distance(&[tip.x, tip.y, tip.z], &object) < p.handover_distance_m;
+                let near = near || self.box_closing;
+                *side.of_mut(&mut box_near) = near;
                 *side.of_mut(&mut may_start) =
                     near && self.box_pregrasp(tip_pose, side, frame, object, side.of(&frame.arm_q)).is_some();
                 continue;
@@ -505,8 +532,28 @@ impl<'a> Controller<'a> {
         // fingertips are near their handles at once; the base stops as soon as one arm
         // leaves Approach).
         if self.task == TaskId::BoxTransport {
-            let both = may_start.iter().all(|&m| m);
+            let both = may_start.iter().all(|&m| m) && box_near.iter().all(|&n| n);
             may_start = [both; 2];
+            // Both fingertips near their handles, a grasp out of reach: the arms rise straight
+            // up to the pre-grasp height and hold there, and the base closes in (measured,
+            // dynamic mode, 100 seeds: 13 of 15 failures never began a grasp; on seeds
+            // 1,000,009, 1,000,016 and 1,000,025, `box_reach_probe`, both tips were 5-10 cm from
+            // their handles with the elbows nearly straight, and a grasp from above needed the
+            // base 5-27 cm nearer; the policies stretched the arms into the box, pushed it away
+            // and never came back). 15 cm/s is a first choice, not tuned.
+            let approaching = self.state.iter().all(|s| s.phase == Phase::Approach);
+            if !both && !self.box_closing && approaching && box_near.iter().all(|&n| n) {
+                let rise = Side::ALL.map(|side| {
+                    let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
+                    self.box_rise(side.of(&tips), side, object, side.of(&frame.arm_q))
+                });
+                if let [Some(left), Some(right)] = rise {
+                    self.box_closing = true;
+                    for (st, line) in self.state.iter_mut().zip([left, right]) {
+                        st.line = Some(line);
+                    }
+                }
+            }
         }
         // Task 4: a grasp stage that has arrived hands over to the next one, aimed at where
         // the bar is now.
@@ -687,20 +734,48 @@ impl<'a> Controller<'a> {
                 self.actions.wheels = self.wheels;
             }
         }
+        // Task 4 closing in: the base drives straight towards the middle of the two handles
+        // (base frame, horizontally) every cycle until a grasp begins, then stops at once.
+        if self.box_closing && self.wheel_policy.is_some() {
+            let driving = self.state.iter().all(|s| s.phase == Phase::Approach);
+            // Only once both arms are up: a base driving on with the fingertips still at the
+            // handles' height pushed the box (measured, dynamic mode, seed 1000006: the box
+            // pushed 8 cm and tipped over).
+            let risen = self.state.iter().all(|s| s.line.is_some_and(|l| l.done >= l.cycles));
+            let in_time = (self.box_closing_cycles as f32) * self.dt < BOX_CLOSING_MAX_S;
+            let t = |k: usize| frame.targets.get(k).copied().unwrap_or([0.0; 3]);
+            let ([lx, ly, _], [rx, ry, _]) = (t(0), t(1));
+            let (mx, my) = (0.5 * (lx + rx), 0.5 * (ly + ry));
+            let norm = libm::sqrtf(mx * mx + my * my);
+            self.wheels = if driving && risen && in_time && norm > 1e-3 {
+                self.box_closing_cycles = self.box_closing_cycles.saturating_add(1);
+                let v = BOX_CLOSING_SPEED_M_S / norm;
+                let [s0, s1, s2, s3, ..] = frame.wheels;
+                wheels_for(&SHIPPED_WHEELS, &[mx * v, my * v, 0.0], &[s0, s1, s2, s3])
+            } else {
+                [0.0; WHEEL_ACTION_DIM]
+            };
+            if !driving {
+                self.box_closing = false;
+            }
+        }
         // Proposals.
         let decision_period = dt * self.decimation.max(1) as f32;
+        let box_closing = self.box_closing;
         let mut qdot_ref = [[0.0f32; ARM_DOF]; 2];
         for side in Side::ALL {
             let proposal = side.of_mut(&mut qdot_ref);
             let q_now = side.of(&frame.arm_q);
             let st = side.of_mut(&mut self.state);
             let phase = st.phase;
-            if phase.uses_policy() {
+            // Task 4 closing in: the arms follow their rise and hold above the handles.
+            let closing = box_closing && phase == Phase::Approach && st.line.is_some();
+            if phase.uses_policy() && !closing {
                 for (v, &inc) in proposal.iter_mut().zip(st.increment.iter()) {
                     *v = inc / decision_period;
                 }
             } else if let Some(line) = st.line.as_mut()
-                && phase.uses_ik()
+                && (phase.uses_ik() || closing)
             {
                 if line.done < line.cycles.saturating_add(LINE_SETTLE_CYCLES) {
                     line.done += 1;
@@ -1143,12 +1218,7 @@ impl<'a> Controller<'a> {
         let height = goal.translation.vector.z + BOX_PREGRASP_HEIGHT_M;
         let mut pre = goal;
         pre.translation.vector.z = height;
-        let v = tip.translation.vector;
-        let top = pose(*tip.rotation.matrix(), Vector3::new(v.x, v.y, v.z.max(height)));
-        let q_top = arm.solve_nearest(&top, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
-        let vmax = arm.speed_limits();
-        let mut up = IkLine::joint_move(*tip, top, *q, q_top, vmax, BOX_PREGRASP_SPEED_FRACTION, self.dt);
-        up.box_stage = 1;
+        let up = self.box_rise(tip, side, point, q)?;
         let q_pre = arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
         let q_goal =
             arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?.q;
@@ -1166,6 +1236,23 @@ impl<'a> Controller<'a> {
         );
         over.box_stage = 2;
         Some((up, over))
+    }
+
+    /// Task 4: the first stage of the grasp of the bar at `point` by arm `side` at `q` with its
+    /// fingertips at `tip`: a joint-space move straight up (rotation kept) to
+    /// [`BOX_PREGRASP_HEIGHT_M`] above the bar (no move when already that high). `None` when
+    /// that pose is outside the joint limits.
+    fn box_rise(&self, tip: &Pose<f32>, side: Side, point: [f32; 3], q: &[f32; ARM_DOF]) -> Option<IkLine> {
+        let arm = side.of(self.filter.arms());
+        let [_, _, z] = point;
+        let height = z + BOX_PREGRASP_HEIGHT_M;
+        let v = tip.translation.vector;
+        let top = pose(*tip.rotation.matrix(), Vector3::new(v.x, v.y, v.z.max(height)));
+        let q_top = arm.solve_nearest(&top, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
+        let vmax = arm.speed_limits();
+        let mut up = IkLine::joint_move(*tip, top, *q, q_top, vmax, BOX_PREGRASP_SPEED_FRACTION, self.dt);
+        up.box_stage = 1;
+        Some(up)
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {

@@ -305,3 +305,68 @@ fn wire_sizes_are_known_at_compile_time() {
         CommandFrame::MAX_WIRE_SIZE
     );
 }
+
+/// Task 4: both fingertips 8 cm from handles that lie beyond a grasp from above (the arms
+/// stretched, elbows nearly straight, as the shipped policies bring them; joint values from
+/// the dynamic evaluation's seed 1,000,009 at 1.24 s): no grasp begins; the arms rise and hold,
+/// the base drives towards the handles, and once they are within reach (the stream moves them
+/// back by the base's motion) both grasps begin and the base stops.
+#[test]
+fn box_base_closes_in_on_handles_out_of_reach() {
+    use marc_controller::base::{SHIPPED_WHEELS, twist_of};
+    let mut c = controller(GOLDEN_BOX);
+    let arms = [left(), ArmModel::new(&marc_ik::RIGHT_ARM).expect("arm")];
+    let mut frame = selftest::first_frame(TaskId::BoxTransport, &arms[0]);
+    frame.obstacle_count = 0;
+    frame.arm_q =
+        [[0.03, 2.07, -0.07, 0.11, 2.58, -0.74, -1.84], [0.04, 2.06, 0.85, 0.04, -1.69, 0.81, 2.62]];
+    for (t, (arm, q)) in frame.targets.iter_mut().zip(arms.iter().zip(frame.arm_q.iter())) {
+        let p = arm.forward(q, ToolFrame::Fingertips).translation.vector;
+        *t = [p.x + 0.07, p.y, p.z - 0.03];
+    }
+    let handle_z = frame.targets.map(|t| t[2]);
+    let (mut drove, mut grasp_at) = (0.0f32, None);
+    for k in 0..1000u32 {
+        let cmd = c.step(&frame);
+        assert!(cmd.status.faults.is_empty(), "cycle {k}: {:?}", cmd.status);
+        let twist = twist_of(&SHIPPED_WHEELS, &cmd.wheels);
+        if grasp_at.is_none() && cmd.status.phases == [Phase::Approach.code(); 2] {
+            assert!(c.box_closing(), "cycle {k}: closing in from the first cycle");
+            // Towards the middle of the handles, without turning.
+            let [l, r] = frame.targets;
+            let (mx, my) = (0.5 * (l[0] + r[0]), 0.5 * (l[1] + r[1]));
+            assert!(
+                (twist[0] * my - twist[1] * mx).abs() < 1e-3 && twist[2].abs() < 1e-3,
+                "cycle {k}: {twist:?}"
+            );
+            if twist[0] > 0.0 {
+                // The base moves only with both fingertips raised above their handles.
+                for ((arm, q), z) in arms.iter().zip(frame.arm_q.iter()).zip(handle_z) {
+                    let tip = arm.forward(q, ToolFrame::Fingertips).translation.vector;
+                    assert!(tip.z > z + 0.09, "cycle {k}: tip {tip:?} over a handle at {z}");
+                }
+            }
+        } else {
+            let first = *grasp_at.get_or_insert(k);
+            if k == first {
+                assert_eq!(cmd.status.phases, [Phase::Grasp.code(); 2], "cycle {k}: both grasp together");
+            }
+            assert!(!cmd.status.phases.contains(&Phase::Hold.code()), "cycle {k}: {:?}", cmd.status);
+            assert_eq!(twist, [0.0; 3], "cycle {k}: the base stops");
+        }
+        // The base's motion brings the handles closer in the base frame.
+        let (dx, dy) = (twist[0] * 0.01, twist[1] * 0.01);
+        drove += libm::sqrtf(dx * dx + dy * dy);
+        for t in frame.targets.iter_mut() {
+            t[0] -= dx;
+            t[1] -= dy;
+        }
+        frame.arm_q = cmd.arm_q_target;
+        frame.arm_qdot = cmd.arm_qdot;
+        frame.sequence += 1;
+        frame.timestamp_us += 10_000;
+    }
+    assert!(grasp_at.is_some(), "a grasp began");
+    assert!(drove > 0.02 && drove < 0.75, "drove {drove} m");
+    println!("grasp at cycle {grasp_at:?} after {drove:.3} m");
+}
