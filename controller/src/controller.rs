@@ -26,8 +26,8 @@ use crate::safety::{
 };
 use crate::task::observation::{LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of};
 use crate::task::predicates::{
-    HANDOVER_GRASP_OFFSET_M, RECEIVE_GRASP_OFFSET_M, bar_grasp_rotation, bolt_axis_point, bolt_half_point,
-    distance, ready_for_ik, yaw_of,
+    HANDOVER_GRASP_OFFSET_M, RECEIVE_GRASP_OFFSET_M, axis_of, bar_grasp_rotation, bolt_axis_point,
+    bolt_half_point, distance, ready_for_ik, yaw_of,
 };
 use crate::task::{
     ARM_ACTION_DIM, AgentRole, BEAM_PLATE_TARGET_YAW_RAD, OBS_DIM, POLICY_WIDTH, TaskId, WHEEL_ACTION_DIM,
@@ -637,8 +637,8 @@ impl<'a> Controller<'a> {
                 continue;
             }
             let upright = frame.objects.get(carried_object(self.task, side)).is_some_and(|o| {
-                let [_, x, y, _] = o.rotation;
-                libm::fabsf(1.0 - 2.0 * (x * x + y * y)) >= libm::cosf(PLACE_UPRIGHT_TOLERANCE_RAD)
+                let [_, _, axis_z] = axis_of(o.rotation);
+                libm::fabsf(axis_z) >= libm::cosf(PLACE_UPRIGHT_TOLERANCE_RAD)
             });
             if upright {
                 continue;

@@ -782,9 +782,9 @@ impl<T: Real> SafetyFilter<T> {
             add_motion(&mut row, p.b, &p.point_b, &p.normal, -dt, &screws, base);
             let excess = p.distance - c.safety_distance;
             // Inside the safety distance the row asks only that the gap not shrink, except
-            // to the robot's own static bodies (deck, torso, mount), which it asks to reopen
-            // at the barrier's rate: measured, task 3's right wrist, under the left arm
-            // holding the bolt out, drifted into the torso 1 cm per second while "not
+            // to the robot's own static bodies (deck, torso column, mounting plate, arm bases),
+            // which it asks to reopen at the barrier's rate: measured, task 3's right wrist,
+            // under the left arm holding the bolt out, drifted into the torso while "not
             // shrinking" held in the command but not in the lagging dynamic arm (0.01
             // self-collisions per episode over 1,000 dynamic episodes; 0.00 with this).
             // Between arms and with scene obstacles reopening starved the arms (task 1, right
@@ -814,12 +814,12 @@ impl<T: Real> SafetyFilter<T> {
             if lever <= dt * T::of(1e-6) {
                 continue;
             }
-            // Implied by the bounds: even the worst motion inside the speed / limit box cannot
-            // close the gap this cycle (min over the box of a·q̇ ≥ b, after rounding). Exact
-            // presolve: the optimum does not change, the QP gets smaller.
             // A reopening row asks at most half of what the box allows this row alone (the
             // most a·q̇ can be), so it never makes the problem infeasible on its own.
             let rhs = if recover { min(rhs, max(T::zero(), half * (centre + spread))) } else { rhs };
+            // Implied by the bounds: even the worst motion inside the speed / limit box cannot
+            // close the gap this cycle (min over the box of a·q̇ ≥ b, after rounding). Exact
+            // presolve: the optimum does not change, the QP gets smaller.
             let worst = centre - spread - presolve_slack * scale;
             if worst >= rhs {
                 continue;

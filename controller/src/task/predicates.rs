@@ -83,13 +83,17 @@ pub fn bolt_half_point(centre: [f32; 3], rotation: [f32; 4], toward: [f32; 3]) -
 /// receipts fell from 98 to 92 % (without that rule).
 pub const RECEIVE_GRASP_OFFSET_M: f32 = 0.030;
 
+/// The z axis of the unit quaternion `(w, x, y, z)`: the third column of its rotation matrix
+/// (a bolt's axis).
+pub fn axis_of([w, x, y, z]: [f32; 4]) -> [f32; 3] {
+    [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)]
+}
+
 /// The point on the bolt's axis `offset` (m) from its `centre` towards `toward` (same frame);
 /// `rotation` is the bolt's unit quaternion `(w, x, y, z)`, its axis the z axis. A `toward` on
 /// the bolt's mid-plane gives the point along +z.
 pub fn bolt_axis_point(centre: [f32; 3], rotation: [f32; 4], toward: [f32; 3], offset: f32) -> [f32; 3] {
-    let [w, x, y, z] = rotation;
-    // Third column of the rotation matrix of (w, x, y, z).
-    let [ax, ay, az] = [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)];
+    let [ax, ay, az] = axis_of(rotation);
     let ([cx, cy, cz], [tx, ty, tz]) = (centre, toward);
     let along = ax * (tx - cx) + ay * (ty - cy) + az * (tz - cz);
     let s = if along < 0.0 { -offset } else { offset };
