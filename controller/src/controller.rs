@@ -93,6 +93,17 @@ pub const PLACE_YAW_CANDIDATES_RAD: [f32; 8] = [
     -3.0 * core::f32::consts::FRAC_PI_4,
     core::f32::consts::PI,
 ];
+/// Task 2's bolt: a place line that starts with the wrist this near its singularity (|q6|, rad)
+/// first moves the bolt in joint space to above its hole. Measured, dynamic mode, seeds
+/// 1,000,000-1,000,099: in 5 of the 8 right-placement failures the line started with q6
+/// within 0.06-0.21 rad of 0 and joint 5 at its limit; the wrist swung at its speed limits,
+/// and the bolt ended off its hole or pushed the plate off the beam.
+pub const PLACE_WRIST_SINGULAR_RAD: f32 = 0.3;
+/// Height above the place line's goal to which task 2's bolt goes first when the line would
+/// start at the wrist singularity, m.
+pub const PLACE_ABOVE_HOLE_M: f32 = 0.04;
+/// That joint-space move runs each joint at most at this fraction of its speed limit.
+pub const PLACE_ABOVE_HOLE_SPEED_FRACTION: f32 = 0.5;
 /// Most times a bolt's place line (tasks 1 and 3) starts again because the bolt was not
 /// upright at its end.
 pub const MAX_PLACE_RETRIES: u8 = 2;
@@ -175,11 +186,23 @@ struct IkLine {
     /// A joint-space move instead of a Cartesian line: the joints go from the first
     /// configuration to the second (whose fingertip pose is `goal`) in `cycles` equal steps.
     joints: Option<([f32; ARM_DOF], [f32; ARM_DOF])>,
-    /// Task 4's grasp: 1 while the gripper rises straight up to the pre-grasp height, 2 while
-    /// it moves in joint space to the pre-grasp pose above its bar, 0 for the descent onto the
-    /// bar and for every other line. A stage that has arrived hands over to the next one; only
-    /// a stage-0 line finishes.
-    box_stage: u8,
+    /// Which part of a move made of several this is. A stage that has arrived hands over to
+    /// the next one; only a [`LineStage::Final`] line finishes.
+    stage: LineStage,
+}
+
+/// The stages of the moves made of several lines.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LineStage {
+    /// The last (or only) line of a move: the one whose end ends the phase.
+    Final,
+    /// Task 4's grasp: the gripper rises straight up to the pre-grasp height.
+    BoxRise,
+    /// Task 4's grasp: a joint-space move to the pre-grasp pose above the bar.
+    BoxOver,
+    /// Task 2's bolt: a joint-space move to above its hole, the bolt upright (the place line
+    /// down follows).
+    AboveHole,
 }
 
 impl IkLine {
@@ -205,7 +228,7 @@ impl IkLine {
             1.0
         };
         let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
-        IkLine { start, goal, cycles, done: 0, joints: None, box_stage: 0 }
+        IkLine { start, goal, cycles, done: 0, joints: None, stage: LineStage::Final }
     }
 
     /// A joint-space move from `q0` to `q1` (fingertips from `start` to `goal`), each joint at
@@ -228,7 +251,7 @@ impl IkLine {
         }
         let cycles = libm::ceilf(longest);
         let cycles = if cycles >= 1.0 && cycles <= MAX_LINE_CYCLES as f32 { cycles as u32 } else { 1 };
-        IkLine { start, goal, cycles, done: 0, joints: Some((q0, q1)), box_stage: 0 }
+        IkLine { start, goal, cycles, done: 0, joints: Some((q0, q1)), stage: LineStage::Final }
     }
 
     /// The reference has reached the goal and the fingertips have followed it there (within
@@ -237,7 +260,7 @@ impl IkLine {
     /// filter that slows the arm must not end the line (and open the gripper) short of its
     /// goal, and a gripper that opens on the move throws what it held.
     fn finished(&self, tip: &Vector3<f32>, arm_qdot: &[f32; ARM_DOF], tolerance: f32) -> bool {
-        self.box_stage == 0 && self.arrived(tip, arm_qdot, tolerance)
+        self.stage == LineStage::Final && self.arrived(tip, arm_qdot, tolerance)
     }
 
     /// [`Self::finished`] for any move, a pre-grasp move included.
@@ -581,14 +604,14 @@ impl<'a> Controller<'a> {
             let st = side.of(&self.state);
             let Some(line) = st.line else { continue };
             if st.phase != Phase::Grasp
-                || line.box_stage == 0
+                || !matches!(line.stage, LineStage::BoxRise | LineStage::BoxOver)
                 || !line.arrived(&tip_pose.translation.vector, side.of(&frame.arm_qdot), tol)
             {
                 continue;
             }
             let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
             let q = side.of(&frame.arm_q);
-            let next = if line.box_stage == 1 {
+            let next = if line.stage == LineStage::BoxRise {
                 // Aimed at the bar where it is now; else the pre-grasp configuration found
                 // when the grasp began, from where the arm is now.
                 self.box_pregrasp(tip_pose, side, frame, object, q).map(|(_, over)| over).or_else(|| {
@@ -604,7 +627,7 @@ impl<'a> Controller<'a> {
                             BOX_PREGRASP_SPEED_FRACTION,
                             self.dt,
                         );
-                        over.box_stage = 2;
+                        over.stage = LineStage::BoxOver;
                         over
                     })
                 })
@@ -619,6 +642,23 @@ impl<'a> Controller<'a> {
                     st.phase = Phase::Hold;
                 }
             }
+        }
+        // Task 2's bolt above its hole after the joint-space move: the place line down, from
+        // where the arm is, aimed by the bolt and the hole as they are measured now.
+        for side in Side::ALL {
+            let st = side.of(&self.state);
+            let Some(line) = st.line else { continue };
+            let tip_pose = side.of(&tips);
+            let tol = self.phase_params.place_tolerance_m;
+            if st.phase != Phase::Place
+                || line.stage != LineStage::AboveHole
+                || !line.arrived(&tip_pose.translation.vector, side.of(&frame.arm_qdot), tol)
+            {
+                continue;
+            }
+            let (_, target) = self.object_and_target(side, frame, &tips[0].translation.vector);
+            let down = self.place_line(tip_pose, side, frame, target, false);
+            side.of_mut(&mut self.state).line = Some(down);
         }
         // A bolt's place line (tasks 1 and 3) that has ended with the bolt not upright (it
         // turns in the fingers; task 3's right gripper holds it by one end) starts again from
@@ -644,7 +684,7 @@ impl<'a> Controller<'a> {
                 continue;
             }
             let (_, target) = self.object_and_target(side, frame, &tips[0].translation.vector);
-            let again = self.place_line(tip_pose, side, frame, target);
+            let again = self.place_line(tip_pose, side, frame, target, false);
             let st = side.of_mut(&mut self.state);
             st.line = Some(again);
             st.place_retries += 1;
@@ -688,7 +728,7 @@ impl<'a> Controller<'a> {
                     ),
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
                     Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
-                    Phase::Place => Some(self.place_line(tip_pose, side, frame, target)),
+                    Phase::Place => Some(self.place_line(tip_pose, side, frame, target, true)),
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
                     }
@@ -1091,7 +1131,17 @@ impl<'a> Controller<'a> {
     /// object stands upright again (its yaw kept; task 2's plate turned to its place's yaw on
     /// the beam, task 2's bolt by the smallest turn, slowly), and the object's centre, not the
     /// fingertip centre, ends on the target.
-    fn place_line(&self, tip: &Pose<f32>, side: Side, frame: &SensorFrame, target: [f32; 3]) -> IkLine {
+    ///
+    /// With `detour`, task 2's bolt may first go to above its hole in joint space
+    /// ([`Self::above_hole_move`]); the place line down follows from there.
+    fn place_line(
+        &self,
+        tip: &Pose<f32>,
+        side: Side,
+        frame: &SensorFrame,
+        target: [f32; 3],
+        detour: bool,
+    ) -> IkLine {
         let Some(object) = frame.objects.get(carried_object(self.task, side)) else {
             return self.line_to(tip, target);
         };
@@ -1144,6 +1194,18 @@ impl<'a> Controller<'a> {
             Pose::from_parts(nalgebra::Translation3::from(above - offset), c * tip.rotation)
         };
         let mut goal = goal_for(&correction);
+        // Task 2's bolt with the wrist at its singularity: the Cartesian line would swing the
+        // wrist through it (see [`PLACE_WRIST_SINGULAR_RAD`]); a joint-space move to above the
+        // hole first.
+        let [.., q6, _] = *side.of(&frame.arm_q);
+        if bolt_on_plate && detour && libm::fabsf(q6) < PLACE_WRIST_SINGULAR_RAD {
+            let goal_at = |yaw: f32| {
+                goal_for(&(nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * correction))
+            };
+            if let Some(over) = self.above_hole_move(tip, side, frame, &goal_at) {
+                return over;
+            }
+        }
         // A bolt stands the same way turned about the vertical, or the other way up: where the
         // line as chosen cannot be followed without a jump of the joints, the first of those
         // that can is taken (measured, task 3, dynamic mode: the wrist reached joint 5's limit
@@ -1156,13 +1218,7 @@ impl<'a> Controller<'a> {
             // joint margin (which would stop the turn short of upright: measured, the bolt let
             // go 0.3 rad tilted with joint 7 held at its margin), or no deeper into the margin
             // than the arm already is.
-            let margin = self.filter.config().joint_margin;
-            let inside = |w: &[f32; ARM_DOF]| {
-                w.iter()
-                    .zip(q.iter())
-                    .zip(arm.lower_limits().iter().zip(arm.upper_limits().iter()))
-                    .all(|((&x, &x0), (&lo, &hi))| x >= (lo + margin).min(x0) && x <= (hi - margin).max(x0))
-            };
+            let inside = |w: &[f32; ARM_DOF]| self.within_joint_margin(side, q, w);
             let followable = |g: &Pose<f32>| {
                 let mut previous = *q;
                 (1..=PLACE_CHECK_WAYPOINTS).all(|k| {
@@ -1260,7 +1316,7 @@ impl<'a> Controller<'a> {
             BOX_PREGRASP_SPEED_FRACTION,
             self.dt,
         );
-        over.box_stage = 2;
+        over.stage = LineStage::BoxOver;
         Some((up, over))
     }
 
@@ -1277,8 +1333,63 @@ impl<'a> Controller<'a> {
         let q_top = arm.solve_nearest(&top, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
         let vmax = arm.speed_limits();
         let mut up = IkLine::joint_move(*tip, top, *q, q_top, vmax, BOX_PREGRASP_SPEED_FRACTION, self.dt);
-        up.box_stage = 1;
+        up.stage = LineStage::BoxRise;
         Some(up)
+    }
+
+    /// Task 2's bolt, carried by arm `side` with its fingertips at `tip`: the joint-space move
+    /// to [`PLACE_ABOVE_HOLE_M`] above the place line's goal, the bolt upright, turned about the
+    /// vertical by whichever of [`PLACE_YAW_CANDIDATES_RAD`] the joints reach soonest
+    /// (`goal_at(yaw)` is the goal so turned), the wrist away from its singularity there and
+    /// every joint inside the filter's joint margin (or no deeper than now). `None` when no
+    /// candidate qualifies.
+    fn above_hole_move(
+        &self,
+        tip: &Pose<f32>,
+        side: Side,
+        frame: &SensorFrame,
+        goal_at: &dyn Fn(f32) -> Pose<f32>,
+    ) -> Option<IkLine> {
+        let arm = side.of(self.filter.arms());
+        let q = side.of(&frame.arm_q);
+        let vmax = arm.speed_limits();
+        let mut best: Option<(f32, Pose<f32>, [f32; ARM_DOF])> = None;
+        for &yaw in PLACE_YAW_CANDIDATES_RAD.iter() {
+            let mut above = goal_at(yaw);
+            above.translation.vector.z += PLACE_ABOVE_HOLE_M;
+            let Ok(sol) = arm.solve_nearest(&above, ToolFrame::Fingertips, q) else { continue };
+            let [.., q6, _] = sol.q;
+            if !sol.within_limits
+                || !self.within_joint_margin(side, q, &sol.q)
+                || libm::fabsf(q6) < PLACE_WRIST_SINGULAR_RAD
+            {
+                continue;
+            }
+            // Seconds the slowest joint needs at its speed limit.
+            let time =
+                sol.q.iter().zip(q.iter()).zip(vmax.iter()).fold(0.0f32, |m, ((&a, &b), &v)| {
+                    if v > 0.0 { m.max(libm::fabsf(a - b) / v) } else { m }
+                });
+            if best.is_none_or(|(t, _, _)| time < t) {
+                best = Some((time, above, sol.q));
+            }
+        }
+        let (_, above, q_above) = best?;
+        let mut over =
+            IkLine::joint_move(*tip, above, *q, q_above, vmax, PLACE_ABOVE_HOLE_SPEED_FRACTION, self.dt);
+        over.stage = LineStage::AboveHole;
+        Some(over)
+    }
+
+    /// Every joint of `w` within the limits of arm `side` less the filter's joint margin, or
+    /// no deeper into the margin than the arm at `q` already is.
+    fn within_joint_margin(&self, side: Side, q: &[f32; ARM_DOF], w: &[f32; ARM_DOF]) -> bool {
+        let arm = side.of(self.filter.arms());
+        let margin = self.filter.config().joint_margin;
+        w.iter()
+            .zip(q.iter())
+            .zip(arm.lower_limits().iter().zip(arm.upper_limits().iter()))
+            .all(|((&x, &x0), (&lo, &hi))| x >= (lo + margin).min(x0) && x <= (hi - margin).max(x0))
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {

@@ -370,3 +370,95 @@ fn box_base_closes_in_on_handles_out_of_reach() {
     assert!(drove > 0.02 && drove < 0.75, "drove {drove} m");
     println!("grasp at cycle {grasp_at:?} after {drove:.3} m");
 }
+
+/// Task 2: the right arm carries its bolt tilted 1.2 rad with the wrist at its singularity
+/// (q6 near 0) and joint 5 at its limit, as the shipped policy brings it (the right arm's
+/// joints, the bolt and its hole from the sensor frame of the dynamic evaluation's seed
+/// 1,000,025 at 4.75 s, `FRAME_AT_PHASE=3 release_probe`; there the place line swung the wrist
+/// and the bolt pushed the plate off the beam). Kinematic closed loop, the policies' actions
+/// scaled to nothing (the arms hold still under them): the left arm sets its plate down and
+/// backs off, then the bolt goes to above its hole in joint space, and down: it is let go
+/// upright over the hole, joint 5 having turned the short way.
+#[test]
+fn task_2_bolt_at_the_wrist_singularity_goes_above_its_hole_first() {
+    use marc_controller::task::observation::quaternion_of;
+    use marc_controller::task::predicates::axis_of;
+    let mut fixture = OwnedBundle::seeded(TaskId::BeamPlate, 0x601D_0002);
+    for agent in fixture.agents.iter_mut() {
+        let n = agent.action_scale.len() / 4;
+        agent.action_scale = support::bundle_fixture::le_bytes(&vec![1e-9; n]);
+    }
+    let bytes = fixture.to_bytes();
+    let mut c = controller(&bytes);
+    let arms = [left(), ArmModel::new(&marc_ik::RIGHT_ARM).expect("arm")];
+    let mut frame = selftest::first_frame(TaskId::BeamPlate, &arms[0]);
+    frame.obstacle_count = 0;
+    frame.arm_q[1] = [-0.8141683, 1.7419127, 1.0161455, -1.5120118, -2.9669871, -0.0893246, -1.891274];
+    // The plate at the left fingertips, its place 3 cm ahead; the bolt as measured then, and
+    // its hole.
+    let tip = arms[0].forward(&frame.arm_q[0], ToolFrame::Fingertips).translation.vector;
+    frame.objects[0].position = [tip.x, tip.y, tip.z];
+    frame.objects[0].rotation = [1.0, 0.0, 0.0, 0.0];
+    frame.objects[1].position = [0.9251391, -0.08941061, 0.6364507];
+    frame.objects[1].rotation = [0.30824187, -0.096205406, -0.5581005, 0.7643659];
+    frame.targets = [[tip.x + 0.03, tip.y, tip.z - 0.02], [0.93, -0.01, 0.61]];
+    let tilt = libm::acosf(axis_of(frame.objects[1].rotation)[2].abs());
+    assert!((tilt - 1.2).abs() < 0.1, "bolt tilt {tilt}");
+    // Held objects follow their fingertips from the grasp on.
+    let mut held: [Option<marc_ik::Pose<f32>>; 2] = [None, None];
+    let (mut q5_travel, mut released) = (0.0f32, None);
+    let mut place_from = None;
+    for k in 0..1500u32 {
+        let cmd = c.step(&frame);
+        assert!(cmd.status.faults.is_empty(), "cycle {k}: {:?}", cmd.status);
+        let phases = cmd.status.phases;
+        if phases[1] == Phase::Place.code() {
+            place_from.get_or_insert(k);
+            q5_travel += (cmd.arm_q_target[1][4] - frame.arm_q[1][4]).abs();
+        }
+        if phases[1] == Phase::Release.code() && released.is_none() {
+            released = Some(frame.objects[1]);
+            break;
+        }
+        frame.arm_q = cmd.arm_q_target;
+        frame.arm_qdot = cmd.arm_qdot;
+        frame.sequence += 1;
+        frame.timestamp_us += 10_000;
+        for a in 0..2 {
+            let holds = [Phase::Transport, Phase::Place].iter().any(|p| p.code() == phases[a]);
+            let tip = arms[a].forward(&frame.arm_q[a], ToolFrame::Fingertips);
+            let o = &mut frame.objects[a];
+            if !holds {
+                held[a] = None;
+                continue;
+            }
+            let object = marc_ik::pose::pose(
+                *nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    o.rotation[0],
+                    o.rotation[1],
+                    o.rotation[2],
+                    o.rotation[3],
+                ))
+                .to_rotation_matrix()
+                .matrix(),
+                nalgebra::Vector3::from(o.position),
+            );
+            let relative = *held[a].get_or_insert(tip.inverse() * object);
+            let now = tip * relative;
+            let p = now.translation.vector;
+            o.position = [p.x, p.y, p.z];
+            o.rotation = quaternion_of(now.rotation.matrix());
+        }
+    }
+    let place_from = place_from.expect("the right arm reached Place");
+    let bolt = released.unwrap_or_else(|| panic!("no release (Place from cycle {place_from})"));
+    let [ax, ay, az] = axis_of(bolt.rotation);
+    let [tx, ty, tz] = frame.targets[1];
+    let [x, y, z] = bolt.position;
+    assert!(az.abs() > libm::cosf(0.1), "let go tilted: axis [{ax}, {ay}, {az}]");
+    assert!(libm::hypotf(x - tx, y - ty) < 0.01 && (z - tz).abs() < 0.01, "let go at {:?}", bolt.position);
+    // Without the detour the place line turns joint 5 the long way round (measured: 4.84 rad,
+    // with it 1.62).
+    assert!(q5_travel < 3.0, "joint 5 travelled {q5_travel} rad");
+    println!("Place from cycle {place_from}, joint 5 travelled {q5_travel:.2} rad");
+}

@@ -1,5 +1,6 @@
 //! Traces one arm's object around its release, period by period (a debugging aid).
-//! Args: task bundle seed arm [dynamic]
+//! Args: task bundle seed arm [dynamic]. `FRAME_AT_PHASE=<code>` also prints, in full, the sensor
+//! frame of the cycle in which the arm enters that phase.
 use marc_controller::Controller;
 use marc_controller::task::TaskId;
 use marc_sim::env::TaskEnv;
@@ -17,10 +18,16 @@ fn main() {
     env.reset(seed);
     let w = env.world_mut();
     let mut released_at = None;
+    let frame_at: Option<u8> = std::env::var("FRAME_AT_PHASE").ok().and_then(|v| v.parse().ok());
+    let mut frame_printed = false;
     for k in 0..1000u32 {
         let f = sensor_frame(w, k + 1);
         let cmd = c.step(&f);
         let phase = cmd.status.phases[arm];
+        if frame_at == Some(phase) && !frame_printed {
+            frame_printed = true;
+            println!("frame at cycle {k}: {f:?}");
+        }
         if phase >= 3 && released_at.is_none() {
             released_at = Some(k);
         }
