@@ -111,9 +111,8 @@ pub const MAX_PLACE_RETRIES: u8 = 2;
 /// evaluation counts a placement within 0.2 rad).
 pub const PLACE_UPRIGHT_TOLERANCE_RAD: f32 = 0.1;
 /// Points at which a candidate place line is solved (each with `solve_nearest` from the
-/// previous point's solution, as the cycle follows the line) to check it. The cycle a checked
-/// place line starts in solves at most 16 candidates at these points (96 IK solves; usually
-/// the first candidate, 6).
+/// previous point's solution, as the cycle follows the line) to check it. One candidate is
+/// checked per cycle (6 IK solves), at most 16 in as many cycles while the arm holds.
 pub const PLACE_CHECK_WAYPOINTS: usize = 6;
 /// Largest joint step between two checked points of a followable place line, rad: a wrist
 /// that flips or swings through its singularity (q6 near 0) jumps by more. Measured, task 1,
@@ -203,6 +202,9 @@ enum LineStage {
     /// Task 2's bolt: a joint-space move to above its hole, the bolt upright (the place line
     /// down follows).
     AboveHole,
+    /// Tasks 1 and 3: the arm holds while the place line's candidate of this index is checked
+    /// (one per cycle; [`Controller::place_line`]).
+    PlaceCheck(u8),
 }
 
 impl IkLine {
@@ -643,22 +645,29 @@ impl<'a> Controller<'a> {
                 }
             }
         }
-        // Task 2's bolt above its hole after the joint-space move: the place line down, from
-        // where the arm is, aimed by the bolt and the hole as they are measured now.
+        // Place lines in stages: task 2's bolt above its hole after the joint-space move takes
+        // the place line down; a bolt's line whose candidate did not pass has the next one
+        // checked. From where the arm is, aimed by the object and target as measured now.
         for side in Side::ALL {
             let st = side.of(&self.state);
             let Some(line) = st.line else { continue };
             let tip_pose = side.of(&tips);
             let tol = self.phase_params.place_tolerance_m;
-            if st.phase != Phase::Place
-                || line.stage != LineStage::AboveHole
-                || !line.arrived(&tip_pose.translation.vector, side.of(&frame.arm_qdot), tol)
-            {
+            let candidate = match line.stage {
+                LineStage::AboveHole
+                    if line.arrived(&tip_pose.translation.vector, side.of(&frame.arm_qdot), tol) =>
+                {
+                    0
+                }
+                LineStage::PlaceCheck(c) => c,
+                _ => continue,
+            };
+            if st.phase != Phase::Place {
                 continue;
             }
             let (_, target) = self.object_and_target(side, frame, &tips[0].translation.vector);
-            let down = self.place_line(tip_pose, side, frame, target, false);
-            side.of_mut(&mut self.state).line = Some(down);
+            let next = self.place_line(tip_pose, side, frame, target, false, candidate);
+            side.of_mut(&mut self.state).line = Some(next);
         }
         // A bolt's place line (tasks 1 and 3) that has ended with the bolt not upright (it
         // turns in the fingers; task 3's right gripper holds it by one end) starts again from
@@ -684,7 +693,7 @@ impl<'a> Controller<'a> {
                 continue;
             }
             let (_, target) = self.object_and_target(side, frame, &tips[0].translation.vector);
-            let again = self.place_line(tip_pose, side, frame, target, false);
+            let again = self.place_line(tip_pose, side, frame, target, false, 0);
             let st = side.of_mut(&mut self.state);
             st.line = Some(again);
             st.place_retries += 1;
@@ -728,7 +737,7 @@ impl<'a> Controller<'a> {
                     ),
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
                     Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
-                    Phase::Place => Some(self.place_line(tip_pose, side, frame, target, true)),
+                    Phase::Place => Some(self.place_line(tip_pose, side, frame, target, true, 0)),
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
                     }
@@ -1133,7 +1142,10 @@ impl<'a> Controller<'a> {
     /// fingertip centre, ends on the target.
     ///
     /// With `detour`, task 2's bolt may first go to above its hole in joint space
-    /// ([`Self::above_hole_move`]); the place line down follows from there.
+    /// ([`Self::above_hole_move`]); the place line down follows from there. Tasks 1 and 3 check
+    /// their bolt's line from `candidate` on (0 when the line starts), one per cycle: a line
+    /// that cannot be followed is a hold until the next cycle checks the next candidate
+    /// ([`LineStage::PlaceCheck`]).
     fn place_line(
         &self,
         tip: &Pose<f32>,
@@ -1141,6 +1153,7 @@ impl<'a> Controller<'a> {
         frame: &SensorFrame,
         target: [f32; 3],
         detour: bool,
+        candidate: u8,
     ) -> IkLine {
         let Some(object) = frame.objects.get(carried_object(self.task, side)) else {
             return self.line_to(tip, target);
@@ -1210,46 +1223,34 @@ impl<'a> Controller<'a> {
         // line as chosen cannot be followed without a jump of the joints, the first of those
         // that can is taken (measured, task 3, dynamic mode: the wrist reached joint 5's limit
         // near the line's end, the IK flipped the wrist, and the swing threw the bolt; task 1:
-        // the wrist swung through q6 = 0 with a bolt carried upside down).
+        // the wrist swung through q6 = 0 with a bolt carried upside down). One candidate is
+        // checked per cycle, the arm holding meanwhile: all of them at once took up to 96 IK
+        // solves in one cycle.
         if replans_place_line(self.task, side) {
-            let q = side.of(&frame.arm_q);
-            let arm = side.of(self.filter.arms());
-            // Solved at every check point within the limits less the filter's
-            // joint margin (which would stop the turn short of upright: measured, the bolt let
-            // go 0.3 rad tilted with joint 7 held at its margin), or no deeper into the margin
-            // than the arm already is.
-            let inside = |w: &[f32; ARM_DOF]| self.within_joint_margin(side, q, w);
-            let followable = |g: &Pose<f32>| {
-                let mut previous = *q;
-                (1..=PLACE_CHECK_WAYPOINTS).all(|k| {
-                    let s = k as f32 / PLACE_CHECK_WAYPOINTS as f32;
-                    let pose_k = marc_ik::path::interpolate_pose(tip, g, s);
-                    match arm.solve_nearest(&pose_k, ToolFrame::Fingertips, &previous) {
-                        Ok(sol) if sol.within_limits && inside(&sol.q) => {
-                            let step = sol
-                                .q
-                                .iter()
-                                .zip(previous.iter())
-                                .fold(0.0f32, |m, (&a, &b)| m.max(libm::fabsf(a - b)));
-                            previous = sol.q;
-                            step <= PLACE_CHECK_MAX_STEP_RAD
-                        }
-                        _ => false,
-                    }
-                })
-            };
-            if !followable(&goal) {
-                let ups = [Some(correction), other_way_up];
-                let found = ups.iter().flatten().enumerate().find_map(|(u, up)| {
-                    PLACE_YAW_CANDIDATES_RAD.iter().skip(usize::from(u == 0)).find_map(|&yaw| {
-                        let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
-                        let g = goal_for(&(turn * up));
-                        followable(&g).then_some(g)
-                    })
-                });
-                if let Some(g) = found {
-                    goal = g;
+            // Candidate 0 is the line as chosen, then the turns about the vertical, then the
+            // other way up with each turn.
+            let ups = [Some(correction), other_way_up];
+            let goal_of = |c: u8| {
+                let n = PLACE_YAW_CANDIDATES_RAD.len();
+                let c = usize::from(c);
+                if c == 0 {
+                    return Some(goal);
                 }
+                let up = ups.get(c / n).copied().flatten()?;
+                let &yaw = PLACE_YAW_CANDIDATES_RAD.get(c % n)?;
+                let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+                Some(goal_for(&(turn * up)))
+            };
+            match goal_of(candidate) {
+                Some(g) if self.followable(tip, side, frame, &g) => goal = g,
+                // Checked next cycle; the arm holds where it is meanwhile.
+                Some(_) => {
+                    let mut hold = IkLine::new(*tip, *tip, self.phase_params.ik_speed_m_s, None, self.dt);
+                    hold.stage = LineStage::PlaceCheck(candidate.saturating_add(1));
+                    return hold;
+                }
+                // None can be followed: the line as chosen.
+                None => {}
             }
         }
         // Task 3's right gripper also turns the bolt upright from lying in its fingers
@@ -1379,6 +1380,34 @@ impl<'a> Controller<'a> {
             IkLine::joint_move(*tip, above, *q, q_above, vmax, PLACE_ABOVE_HOLE_SPEED_FRACTION, self.dt);
         over.stage = LineStage::AboveHole;
         Some(over)
+    }
+
+    /// Whether arm `side` can follow the straight line from its fingertips at `tip` to `goal`
+    /// as the cycle follows it: solved with `solve_nearest` point to point at
+    /// [`PLACE_CHECK_WAYPOINTS`] points, each within the limits less the filter's joint margin
+    /// (which would stop the turn short of upright: measured, the bolt let go 0.3 rad tilted
+    /// with joint 7 held at its margin) or no deeper into the margin than the arm already is,
+    /// and no joint stepping more than [`PLACE_CHECK_MAX_STEP_RAD`] between two points.
+    fn followable(&self, tip: &Pose<f32>, side: Side, frame: &SensorFrame, goal: &Pose<f32>) -> bool {
+        let q = side.of(&frame.arm_q);
+        let arm = side.of(self.filter.arms());
+        let mut previous = *q;
+        (1..=PLACE_CHECK_WAYPOINTS).all(|k| {
+            let s = k as f32 / PLACE_CHECK_WAYPOINTS as f32;
+            let pose_k = marc_ik::path::interpolate_pose(tip, goal, s);
+            match arm.solve_nearest(&pose_k, ToolFrame::Fingertips, &previous) {
+                Ok(sol) if sol.within_limits && self.within_joint_margin(side, q, &sol.q) => {
+                    let step = sol
+                        .q
+                        .iter()
+                        .zip(previous.iter())
+                        .fold(0.0f32, |m, (&a, &b)| m.max(libm::fabsf(a - b)));
+                    previous = sol.q;
+                    step <= PLACE_CHECK_MAX_STEP_RAD
+                }
+                _ => false,
+            }
+        })
     }
 
     /// Every joint of `w` within the limits of arm `side` less the filter's joint margin, or
