@@ -1361,7 +1361,7 @@ impl<'a> Controller<'a> {
             let Ok(sol) = arm.solve_nearest(&above, ToolFrame::Fingertips, q) else { continue };
             let [.., q6, _] = sol.q;
             if !sol.within_limits
-                || !self.within_joint_margin(side, q, &sol.q)
+                || !marc_ik::path::within_margin(arm, q, &sol.q, self.filter.config().joint_margin)
                 || libm::fabsf(q6) < PLACE_WRIST_SINGULAR_RAD
             {
                 continue;
@@ -1389,36 +1389,16 @@ impl<'a> Controller<'a> {
     /// with joint 7 held at its margin) or no deeper into the margin than the arm already is,
     /// and no joint stepping more than [`PLACE_CHECK_MAX_STEP_RAD`] between two points.
     fn followable(&self, tip: &Pose<f32>, side: Side, frame: &SensorFrame, goal: &Pose<f32>) -> bool {
-        let q = side.of(&frame.arm_q);
-        let arm = side.of(self.filter.arms());
-        let mut previous = *q;
-        (1..=PLACE_CHECK_WAYPOINTS).all(|k| {
-            let s = k as f32 / PLACE_CHECK_WAYPOINTS as f32;
-            let pose_k = marc_ik::path::interpolate_pose(tip, goal, s);
-            match arm.solve_nearest(&pose_k, ToolFrame::Fingertips, &previous) {
-                Ok(sol) if sol.within_limits && self.within_joint_margin(side, q, &sol.q) => {
-                    let step = sol
-                        .q
-                        .iter()
-                        .zip(previous.iter())
-                        .fold(0.0f32, |m, (&a, &b)| m.max(libm::fabsf(a - b)));
-                    previous = sol.q;
-                    step <= PLACE_CHECK_MAX_STEP_RAD
-                }
-                _ => false,
-            }
-        })
-    }
-
-    /// Every joint of `w` within the limits of arm `side` less the filter's joint margin, or
-    /// no deeper into the margin than the arm at `q` already is.
-    fn within_joint_margin(&self, side: Side, q: &[f32; ARM_DOF], w: &[f32; ARM_DOF]) -> bool {
-        let arm = side.of(self.filter.arms());
-        let margin = self.filter.config().joint_margin;
-        w.iter()
-            .zip(q.iter())
-            .zip(arm.lower_limits().iter().zip(arm.upper_limits().iter()))
-            .all(|((&x, &x0), (&lo, &hi))| x >= (lo + margin).min(x0) && x <= (hi - margin).max(x0))
+        marc_ik::path::nearest_line_followable(
+            side.of(self.filter.arms()),
+            side.of(&frame.arm_q),
+            tip,
+            goal,
+            ToolFrame::Fingertips,
+            PLACE_CHECK_WAYPOINTS,
+            PLACE_CHECK_MAX_STEP_RAD,
+            self.filter.config().joint_margin,
+        )
     }
 
     fn line_to(&self, from: &Pose<f32>, to: [f32; 3]) -> IkLine {

@@ -154,3 +154,58 @@ pub fn cartesian_line<T: Real>(
     }
     Ok(n)
 }
+
+/// Whether the straight line of `frame` from `from` to `to` can be followed the way a
+/// controller follows it one cycle at a time: solved at `points` evenly spaced points (the
+/// last at `to`), each with [`ArmModel::solve_nearest`] from the previous point's solution
+/// (the first from `q`), every solution within the limits less `joint_margin` (rad) or no
+/// deeper into that margin than `q` already is, and no joint moving more than `max_step` (rad)
+/// between two points (a wrist that flips or swings through its singularity jumps by more).
+/// Unlike [`cartesian_line`], the branch and arm angle may change on the way, as they may for
+/// a controller that solves each cycle from the measured joints.
+#[allow(clippy::too_many_arguments)]
+pub fn nearest_line_followable<T: Real>(
+    arm: &ArmModel<T>,
+    q: &[T; ARM_DOF],
+    from: &Pose<T>,
+    to: &Pose<T>,
+    frame: ToolFrame,
+    points: usize,
+    max_step: T,
+    joint_margin: T,
+) -> bool {
+    let mut previous = *q;
+    let count = T::of(points as f64);
+    (1..=points).all(|k| {
+        let s = T::of(k as f64) / count;
+        let pose_k = interpolate_pose(from, to, s);
+        match arm.solve_nearest(&pose_k, frame, &previous) {
+            Ok(sol) if sol.within_limits && within_margin(arm, q, &sol.q, joint_margin) => {
+                let step = sol.q.iter().zip(previous.iter()).fold(T::zero(), |m, (&a, &b)| {
+                    let d = real::fabs(a - b);
+                    if d > m { d } else { m }
+                });
+                previous = sol.q;
+                step <= max_step
+            }
+            _ => false,
+        }
+    })
+}
+
+/// Every joint of `w` within `arm`'s limits less `joint_margin` (rad), or no deeper into that
+/// margin than in `q`.
+pub fn within_margin<T: Real>(
+    arm: &ArmModel<T>,
+    q: &[T; ARM_DOF],
+    w: &[T; ARM_DOF],
+    joint_margin: T,
+) -> bool {
+    w.iter().zip(q.iter()).zip(arm.lower_limits().iter().zip(arm.upper_limits().iter())).all(
+        |((&x, &x0), (&lo, &hi))| {
+            let low = if lo + joint_margin < x0 { lo + joint_margin } else { x0 };
+            let high = if hi - joint_margin > x0 { hi - joint_margin } else { x0 };
+            x >= low && x <= high
+        },
+    )
+}

@@ -5,7 +5,7 @@ mod common;
 use common::{Rng, left, pose_error};
 use marc_ik::{
     ARM_DOF, Branch, PathError, ToolFrame, cartesian_line,
-    path::{interpolate_pose, turn_angle},
+    path::{interpolate_pose, nearest_line_followable, turn_angle, within_margin},
     pose,
 };
 use nalgebra::Vector3;
@@ -96,5 +96,49 @@ fn turn_angle_is_accurate_near_no_turn_and_half_a_turn() {
         assert!((turn_angle(&identity, &b) - angle).abs() < 1e-5 * angle.max(1.0), "{angle}");
         // Either way round (the same angle to rounding, not to the bit).
         assert!((turn_angle(&b, &identity) - angle).abs() < 1e-5 * angle.max(1.0), "{angle}");
+    }
+}
+
+#[test]
+fn nearest_line_followable_refuses_jumps_and_going_deeper_into_the_margin() {
+    let arm = left::<f64>();
+    let tip = ToolFrame::Fingertips;
+    let mut rng = Rng::new(0x9A7B_0002);
+    let (mut lines, mut followed) = (0, 0);
+    for _ in 0..300 {
+        let q0: [f64; ARM_DOF] = rng.config(&arm);
+        if [q0[1], q0[3], q0[5]].iter().any(|x| x.sin().abs() < 0.2) {
+            continue;
+        }
+        let start = arm.forward(&q0, tip);
+        // Standing still is always followable (the solutions are `q0` but for rounding).
+        assert!(nearest_line_followable(&arm, &q0, &start, &start, tip, 6, 1e-9, 0.0));
+        // 5 cm along the approach axis, turning 0.2 rad on the way.
+        let dir = start.rotation.matrix() * Vector3::z();
+        let target =
+            pose::pose(start.rotation.matrix() * pose::rot_z(0.2), start.translation.vector + dir * 0.05);
+        lines += 1;
+        if nearest_line_followable(&arm, &q0, &start, &target, tip, 6, 1.2, 0.0) {
+            followed += 1;
+            // Some joint moves between two points: a bound of zero refuses the line.
+            assert!(!nearest_line_followable(&arm, &q0, &start, &target, tip, 6, 0.0, 0.0));
+        }
+    }
+    println!("{followed} of {lines} lines followable");
+    assert!(followed > lines / 2, "{followed} of {lines}");
+
+    // Joint 1 0.05 rad inside its upper limit, a margin of 0.1 rad: turning it further
+    // out is refused, turning it back in is not; without a margin both are followable.
+    let mut q0 = [0.0, 0.8, 0.3, -1.2, 0.2, 0.9, 0.1];
+    q0[0] = arm.upper_limits()[0] - 0.05;
+    assert!(within_margin(&arm, &q0, &q0, 0.1), "no deeper than where it is");
+    let start = arm.forward(&q0, tip);
+    for (delta, allowed) in [(0.03, false), (-0.03, true)] {
+        let mut q1 = q0;
+        q1[0] += delta;
+        let goal = arm.forward(&q1, tip);
+        assert_eq!(nearest_line_followable(&arm, &q0, &start, &goal, tip, 6, 1.2, 0.1), allowed, "{delta}");
+        assert!(nearest_line_followable(&arm, &q0, &start, &goal, tip, 6, 1.2, 0.0), "{delta}");
+        assert_eq!(within_margin(&arm, &q0, &q1, 0.1), allowed, "{delta}");
     }
 }
