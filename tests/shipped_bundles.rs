@@ -69,11 +69,11 @@ fn bolt_pick_place_bundle_kinematic_with_the_filter() {
 #[test]
 fn beam_plate_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BeamPlate, Fidelity::Dynamic, 30);
-    // Measured on these 30 seeds: pick-up 100 / 97 %, placement 100 / 97 % (30/30, 29/30; 29
-    // and 27 before the bolt went to above its hole first from a singular wrist), no
-    // self-collision, no fallback.
-    assert!(t.picked[0] >= 29 && t.picked[1] >= 28, "{t:?}");
-    assert!(t.placed[0] >= 29 && t.placed[1] >= 28, "{t:?}");
+    // Measured on these 30 seeds: pick-up 100 / 100 %, placement 100 / 100 % (29 / 27 placed
+    // before the bolt went to above its hole first from a singular wrist, 30 / 29 before the
+    // approach slowed near the bolt), no self-collision, no fallback.
+    assert!(t.picked[0] >= 29 && t.picked[1] >= 29, "{t:?}");
+    assert!(t.placed[0] >= 29 && t.placed[1] >= 29, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }
@@ -83,7 +83,7 @@ fn beam_plate_bundle_kinematic_with_the_filter() {
     let t = evaluate(TaskId::BeamPlate, Fidelity::Kinematic, 20);
     // Measured on these 20 seeds: pick-up 100 / 100 %, placement 100 / 100 %.
     assert!(t.picked[0] >= 19 && t.picked[1] >= 19, "{t:?}");
-    assert!(t.placed[0] >= 19 && t.placed[1] >= 18, "{t:?}");
+    assert!(t.placed[0] >= 19 && t.placed[1] >= 19, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }

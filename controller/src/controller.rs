@@ -104,6 +104,16 @@ pub const PLACE_WRIST_SINGULAR_RAD: f32 = 0.3;
 pub const PLACE_ABOVE_HOLE_M: f32 = 0.04;
 /// That joint-space move runs each joint at most at this fraction of its speed limit.
 pub const PLACE_ABOVE_HOLE_SPEED_FRACTION: f32 = 0.5;
+/// Fingertips nearer than this to the bolt or plate they approach have the policy's joint
+/// speeds scaled down to at most [`APPROACH_SLOW_SPEED_RAD_S`], m. Measured, task 2, dynamic
+/// mode, seeds 1,000,000-1,000,099: 3 of the right arm's bolts were knocked over as the grasp
+/// began, the policy having brought the fingers over the bolt with the wrist at its speed
+/// limits (the arm coasted on into the bolt's top).
+pub const APPROACH_SLOW_DISTANCE_M: f32 = 0.12;
+/// Fastest joint speed of the policy's approach near its object, rad/s. Measured, task 2,
+/// dynamic mode, 100 seeds, right pick-up / placement: unslowed 97 / 97 %; within 0.12 m at
+/// 1.5 rad/s 99 / 97, 1.0 100 / 100, 0.7 100 / 100; within 0.08 m at 1.0 rad/s 96 / 94 %.
+pub const APPROACH_SLOW_SPEED_RAD_S: f32 = 1.0;
 /// Most times a bolt's place line (tasks 1 and 3) starts again because the bolt was not
 /// upright at its end.
 pub const MAX_PLACE_RETRIES: u8 = 2;
@@ -293,6 +303,13 @@ fn upright_turn(r_obj: &nalgebra::Rotation3<f32>) -> nalgebra::Rotation3<f32> {
 /// bolt is not upright at their end: the bolts of task 1 and task 3's right arm.
 fn replans_place_line(task: TaskId, side: Side) -> bool {
     matches!((task, side), (TaskId::BoltPickPlace, _) | (TaskId::BoltHandover, Side::Right))
+}
+
+/// The tasks whose arms' approach is slowed near the object on the table: task 2's (measured,
+/// task 1, dynamic mode, 100 seeds: pick-up 99 / 100 → 95 / 100 %, placement 99 / 97 → 93 /
+/// 95 % slowed; its policy comes in slower and aligns late).
+fn slows_near_object(task: TaskId) -> bool {
+    task == TaskId::BeamPlate
 }
 
 /// The index in the frame's objects of what `side` carries to its target.
@@ -830,6 +847,12 @@ impl<'a> Controller<'a> {
         let decision_period = dt * self.decimation.max(1) as f32;
         let box_closing = self.box_closing;
         let mut qdot_ref = [[0.0f32; ARM_DOF]; 2];
+        // How far each arm's fingertips are from what they approach, m.
+        let approach_distance = Side::ALL.map(|side| {
+            let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
+            let v = side.of(&tips).translation.vector;
+            distance(&[v.x, v.y, v.z], &object)
+        });
         for side in Side::ALL {
             let proposal = side.of_mut(&mut qdot_ref);
             let q_now = side.of(&frame.arm_q);
@@ -840,6 +863,19 @@ impl<'a> Controller<'a> {
             if phase.uses_policy() && !closing {
                 for (v, &inc) in proposal.iter_mut().zip(st.increment.iter()) {
                     *v = inc / decision_period;
+                }
+                // Near a bolt or plate on the table the policy's approach is slowed, its
+                // direction kept (see [`APPROACH_SLOW_DISTANCE_M`]).
+                let fastest = proposal.iter().fold(0.0f32, |m, v| m.max(libm::fabsf(*v)));
+                if phase == Phase::Approach
+                    && slows_near_object(self.task)
+                    && *side.of(&approach_distance) < APPROACH_SLOW_DISTANCE_M
+                    && fastest > APPROACH_SLOW_SPEED_RAD_S
+                {
+                    let scale = APPROACH_SLOW_SPEED_RAD_S / fastest;
+                    for v in proposal.iter_mut() {
+                        *v *= scale;
+                    }
                 }
             } else if let Some(line) = st.line.as_mut()
                 && (phase.uses_ik() || closing)

@@ -462,3 +462,42 @@ fn task_2_bolt_at_the_wrist_singularity_goes_above_its_hole_first() {
     assert!(q5_travel < 3.0, "joint 5 travelled {q5_travel} rad");
     println!("Place from cycle {place_from}, joint 5 travelled {q5_travel:.2} rad");
 }
+
+/// Task 2: an arm approaching its bolt on the table has the policy's joint speeds capped at
+/// `APPROACH_SLOW_SPEED_RAD_S` within `APPROACH_SLOW_DISTANCE_M` of it; farther away it moves
+/// as fast as its policy asks.
+#[test]
+fn task_2_approach_slows_near_the_bolt() {
+    use marc_controller::controller::{APPROACH_SLOW_DISTANCE_M, APPROACH_SLOW_SPEED_RAD_S};
+    let mut fixture = OwnedBundle::seeded(TaskId::BeamPlate, 0x601D_0003);
+    // Actions up to each joint's speed limit over the decision period, the output layer's
+    // biases (its last parameters) large: the policy asks for nearly full speed everywhere.
+    let decision = fixture.control_period_s * fixture.decimation as f32;
+    for (agent, spec) in fixture.agents.iter_mut().zip([&marc_ik::LEFT_ARM, &marc_ik::RIGHT_ARM]) {
+        let scale: Vec<f32> = spec.joints.iter().map(|j| j.velocity as f32 * decision).collect();
+        agent.action_scale = support::bundle_fixture::le_bytes(&scale);
+        let n = agent.params.len();
+        agent.params.truncate(n - 4 * scale.len());
+        agent.params.extend(support::bundle_fixture::le_bytes(&vec![3.0; scale.len()]));
+    }
+    let bytes = fixture.to_bytes();
+    let right = ArmModel::new(&marc_ik::RIGHT_ARM).expect("arm");
+    let fastest = |bolt_behind_m: f32| {
+        let mut c = controller(&bytes);
+        let mut frame = selftest::first_frame(TaskId::BeamPlate, &left());
+        frame.obstacle_count = 0;
+        // The bolt behind the right gripper (not aligned with it: no grasp begins).
+        let tip = right.forward(&frame.arm_q[1], ToolFrame::Fingertips);
+        let p = tip.translation.vector - tip.rotation.matrix().column(2) * bolt_behind_m;
+        frame.objects[1].position = [p.x, p.y, p.z];
+        let cmd = c.step(&frame);
+        assert!(cmd.status.faults.is_empty(), "{:?}", cmd.status);
+        assert_eq!(cmd.status.phases[1], Phase::Approach.code());
+        cmd.arm_qdot[1].iter().fold(0.0f32, |m, v| m.max(v.abs()))
+    };
+    let near = fastest(0.8 * APPROACH_SLOW_DISTANCE_M);
+    let far = fastest(4.0 * APPROACH_SLOW_DISTANCE_M);
+    assert!(near <= APPROACH_SLOW_SPEED_RAD_S + 1e-5, "near: {near} rad/s");
+    assert!(far > APPROACH_SLOW_SPEED_RAD_S, "far: {far} rad/s");
+    println!("fastest joint near {near:.3}, far {far:.3} rad/s");
+}
