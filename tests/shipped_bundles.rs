@@ -47,10 +47,11 @@ fn evaluate(task: TaskId, fidelity: Fidelity, episodes: u64) -> Tally {
 #[test]
 fn bolt_pick_place_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BoltPickPlace, Fidelity::Dynamic, 30);
-    // Measured on these 30 seeds: pick-up 97 / 100 %, placement 97 / 97 % (29/30, 30/30,
-    // 29/30, 29/30), no self-collision, no fallback.
+    // Measured on these 30 seeds: pick-up 97 / 100 %, placement 97 / 100 % (29/30, 30/30,
+    // 29/30, 30/30; the right 29/30 before a bolt with no followable place line went to
+    // above its target in joint space), no self-collision, no fallback.
     assert!(t.picked[0] >= 28 && t.picked[1] >= 29, "{t:?}");
-    assert!(t.placed[0] >= 28 && t.placed[1] >= 28, "{t:?}");
+    assert!(t.placed[0] >= 28 && t.placed[1] >= 29, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }

@@ -114,6 +114,8 @@ pub const APPROACH_SLOW_DISTANCE_M: f32 = 0.12;
 /// dynamic mode, 100 seeds, right pick-up / placement: unslowed 97 / 97 %; within 0.12 m at
 /// 1.5 rad/s 99 / 97, 1.0 100 / 100, 0.7 100 / 100; within 0.08 m at 1.0 rad/s 96 / 94 %.
 pub const APPROACH_SLOW_SPEED_RAD_S: f32 = 1.0;
+/// Most place-line goals a bolt's place tries: [`PLACE_YAW_CANDIDATES_RAD`] either way up.
+pub const PLACE_CANDIDATES: u8 = 2 * PLACE_YAW_CANDIDATES_RAD.len() as u8;
 /// Most times a bolt's place line (tasks 1 and 3) starts again because the bolt was not
 /// upright at its end.
 pub const MAX_PLACE_RETRIES: u8 = 2;
@@ -209,12 +211,19 @@ enum LineStage {
     BoxRise,
     /// Task 4's grasp: a joint-space move to the pre-grasp pose above the bar.
     BoxOver,
-    /// Task 2's bolt: a joint-space move to above its hole, the bolt upright (the place line
-    /// down follows).
+    /// A bolt: a joint-space move to above its hole or target, the bolt upright (the place
+    /// line down follows). Task 2 from a singular wrist; tasks 1 and 3 when no checked line
+    /// can be followed.
     AboveHole,
-    /// Tasks 1 and 3: the arm holds while the place line's candidate of this index is checked
-    /// (one per cycle; [`Controller::place_line`]).
-    PlaceCheck(u8),
+    /// Tasks 1 and 3: the arm holds while the place line's candidate `next` is checked (one per
+    /// cycle; [`Controller::place_line`]); with `detour`, a joint-space move to above the
+    /// target follows when none passes.
+    PlaceCheck {
+        /// The candidate checked next.
+        next: u8,
+        /// Whether the line may still make the detour.
+        detour: bool,
+    },
 }
 
 impl IkLine {
@@ -670,20 +679,20 @@ impl<'a> Controller<'a> {
             let Some(line) = st.line else { continue };
             let tip_pose = side.of(&tips);
             let tol = self.phase_params.place_tolerance_m;
-            let candidate = match line.stage {
+            let (candidate, detour) = match line.stage {
                 LineStage::AboveHole
                     if line.arrived(&tip_pose.translation.vector, side.of(&frame.arm_qdot), tol) =>
                 {
-                    0
+                    (0, false)
                 }
-                LineStage::PlaceCheck(c) => c,
+                LineStage::PlaceCheck { next, detour } => (next, detour),
                 _ => continue,
             };
             if st.phase != Phase::Place {
                 continue;
             }
             let (_, target) = self.object_and_target(side, frame, &tips[0].translation.vector);
-            let next = self.place_line(tip_pose, side, frame, target, false, candidate);
+            let next = self.place_line(tip_pose, side, frame, target, detour, candidate);
             side.of_mut(&mut self.state).line = Some(next);
         }
         // A bolt's place line (tasks 1 and 3) that has ended with the bolt not upright (it
@@ -1248,8 +1257,9 @@ impl<'a> Controller<'a> {
         // hole first.
         let [.., q6, _] = *side.of(&frame.arm_q);
         if bolt_on_plate && detour && libm::fabsf(q6) < PLACE_WRIST_SINGULAR_RAD {
-            let goal_at = |yaw: f32| {
-                goal_for(&(nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * correction))
+            let goal_at = |c: u8| {
+                let &yaw = PLACE_YAW_CANDIDATES_RAD.get(usize::from(c))?;
+                Some(goal_for(&(nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * correction)))
             };
             if let Some(over) = self.above_hole_move(tip, side, frame, &goal_at) {
                 return over;
@@ -1282,10 +1292,19 @@ impl<'a> Controller<'a> {
                 // Checked next cycle; the arm holds where it is meanwhile.
                 Some(_) => {
                     let mut hold = IkLine::new(*tip, *tip, self.phase_params.ik_speed_m_s, None, self.dt);
-                    hold.stage = LineStage::PlaceCheck(candidate.saturating_add(1));
+                    hold.stage = LineStage::PlaceCheck { next: candidate.saturating_add(1), detour };
                     return hold;
                 }
-                // None can be followed: the line as chosen.
+                // None can be followed: a joint-space move to above the target, the bolt
+                // upright, then the line down (measured, task 1, dynamic mode: with the line as
+                // chosen, a bolt carried upside down with joints 2 and 7 at their margins swung
+                // into the table and the IK failed).
+                None if detour => {
+                    if let Some(over) = self.above_hole_move(tip, side, frame, &goal_of) {
+                        return over;
+                    }
+                }
+                // Nor that: the line as chosen.
                 None => {}
             }
         }
@@ -1374,25 +1393,25 @@ impl<'a> Controller<'a> {
         Some(up)
     }
 
-    /// Task 2's bolt, carried by arm `side` with its fingertips at `tip`: the joint-space move
-    /// to [`PLACE_ABOVE_HOLE_M`] above the place line's goal, the bolt upright, turned about the
-    /// vertical by whichever of [`PLACE_YAW_CANDIDATES_RAD`] the joints reach soonest
-    /// (`goal_at(yaw)` is the goal so turned), the wrist away from its singularity there and
-    /// every joint inside the filter's joint margin (or no deeper than now). `None` when no
-    /// candidate qualifies.
+    /// A bolt carried by arm `side` with its fingertips at `tip`: the joint-space move to
+    /// [`PLACE_ABOVE_HOLE_M`] above the place line's goal, the bolt upright, of the candidate
+    /// goals `goal_at(0)`, `goal_at(1)`, … (turned about the vertical, or the other way up; at
+    /// most [`PLACE_CANDIDATES`], up to the first `None`) the one the joints reach soonest with
+    /// the wrist away from its singularity there and every joint inside the filter's joint
+    /// margin (or no deeper than now). `None` when no candidate qualifies. One IK solve per
+    /// candidate, in the cycle the move is chosen.
     fn above_hole_move(
         &self,
         tip: &Pose<f32>,
         side: Side,
         frame: &SensorFrame,
-        goal_at: &dyn Fn(f32) -> Pose<f32>,
+        goal_at: &dyn Fn(u8) -> Option<Pose<f32>>,
     ) -> Option<IkLine> {
         let arm = side.of(self.filter.arms());
         let q = side.of(&frame.arm_q);
         let vmax = arm.speed_limits();
         let mut best: Option<(f32, Pose<f32>, [f32; ARM_DOF])> = None;
-        for &yaw in PLACE_YAW_CANDIDATES_RAD.iter() {
-            let mut above = goal_at(yaw);
+        for mut above in (0..PLACE_CANDIDATES).map_while(goal_at) {
             above.translation.vector.z += PLACE_ABOVE_HOLE_M;
             let Ok(sol) = arm.solve_nearest(&above, ToolFrame::Fingertips, q) else { continue };
             let [.., q6, _] = sol.q;

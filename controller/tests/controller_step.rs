@@ -371,19 +371,33 @@ fn box_base_closes_in_on_handles_out_of_reach() {
     println!("grasp at cycle {grasp_at:?} after {drove:.3} m");
 }
 
-/// Task 2: the right arm carries its bolt tilted 1.2 rad with the wrist at its singularity
-/// (q6 near 0) and joint 5 at its limit, as the shipped policy brings it (the right arm's
-/// joints, the bolt and its hole from the sensor frame of the dynamic evaluation's seed
-/// 1,000,025 at 4.75 s, `FRAME_AT_PHASE=3 release_probe`; there the place line swung the wrist
-/// and the bolt pushed the plate off the beam). Kinematic closed loop, the policies' actions
-/// scaled to nothing (the arms hold still under them): the left arm sets its plate down and
-/// backs off, then the bolt goes to above its hole in joint space, and down: it is let go
-/// upright over the hole, joint 5 having turned the short way.
-#[test]
-fn task_2_bolt_at_the_wrist_singularity_goes_above_its_hole_first() {
+/// How the right arm's place went in [`place_in_closed_loop`].
+struct PlaceRun {
+    /// The bolt when the gripper began to open, or `None` when it never did.
+    released: Option<marc_controller::frames::WirePose>,
+    /// The bolt's target.
+    target: [f32; 3],
+    /// Joint 5's travel in Place, rad.
+    q5_travel: f32,
+    /// The most any joint travelled in Place, rad.
+    most_travel: f32,
+    /// The cycle Place began.
+    place_from: Option<u32>,
+}
+
+/// The right arm of `task` at `q_right` holding its bolt `bolt` (position, quaternion) for
+/// `target`, in a kinematic closed loop with the policies' actions scaled to nothing (the arms
+/// hold still under them); task 2's left arm first sets its plate down 3 cm ahead of its
+/// fingertips and backs off (the bolt waits for it), task 1's left arm has its bolt out of
+/// reach. Held objects follow their fingertips from the grasp on; no obstacles.
+fn place_in_closed_loop(
+    task: TaskId,
+    q_right: [f32; 7],
+    bolt: ([f32; 3], [f32; 4]),
+    target: [f32; 3],
+) -> PlaceRun {
     use marc_controller::task::observation::quaternion_of;
-    use marc_controller::task::predicates::axis_of;
-    let mut fixture = OwnedBundle::seeded(TaskId::BeamPlate, 0x601D_0002);
+    let mut fixture = OwnedBundle::seeded(task, 0x601D_0002);
     for agent in fixture.agents.iter_mut() {
         let n = agent.action_scale.len() / 4;
         agent.action_scale = support::bundle_fixture::le_bytes(&vec![1e-9; n]);
@@ -391,33 +405,34 @@ fn task_2_bolt_at_the_wrist_singularity_goes_above_its_hole_first() {
     let bytes = fixture.to_bytes();
     let mut c = controller(&bytes);
     let arms = [left(), ArmModel::new(&marc_ik::RIGHT_ARM).expect("arm")];
-    let mut frame = selftest::first_frame(TaskId::BeamPlate, &arms[0]);
+    let mut frame = selftest::first_frame(task, &arms[0]);
     frame.obstacle_count = 0;
-    frame.arm_q[1] = [-0.8141683, 1.7419127, 1.0161455, -1.5120118, -2.9669871, -0.0893246, -1.891274];
-    // The plate at the left fingertips, its place 3 cm ahead; the bolt as measured then, and
-    // its hole.
+    frame.arm_q[1] = q_right;
     let tip = arms[0].forward(&frame.arm_q[0], ToolFrame::Fingertips).translation.vector;
-    frame.objects[0].position = [tip.x, tip.y, tip.z];
+    let (plate, plate_target) = if task == TaskId::BeamPlate {
+        ([tip.x, tip.y, tip.z], [tip.x + 0.03, tip.y, tip.z - 0.02])
+    } else {
+        ([tip.x, tip.y + 1.0, tip.z], [tip.x, tip.y + 1.0, tip.z])
+    };
+    frame.objects[0].position = plate;
     frame.objects[0].rotation = [1.0, 0.0, 0.0, 0.0];
-    frame.objects[1].position = [0.9251391, -0.08941061, 0.6364507];
-    frame.objects[1].rotation = [0.30824187, -0.096205406, -0.5581005, 0.7643659];
-    frame.targets = [[tip.x + 0.03, tip.y, tip.z - 0.02], [0.93, -0.01, 0.61]];
-    let tilt = libm::acosf(axis_of(frame.objects[1].rotation)[2].abs());
-    assert!((tilt - 1.2).abs() < 0.1, "bolt tilt {tilt}");
-    // Held objects follow their fingertips from the grasp on.
+    (frame.objects[1].position, frame.objects[1].rotation) = bolt;
+    frame.targets = [plate_target, target];
     let mut held: [Option<marc_ik::Pose<f32>>; 2] = [None, None];
-    let (mut q5_travel, mut released) = (0.0f32, None);
-    let mut place_from = None;
+    let mut run = PlaceRun { released: None, target, q5_travel: 0.0, most_travel: 0.0, place_from: None };
+    let mut travel = [0.0f32; 7];
     for k in 0..1500u32 {
         let cmd = c.step(&frame);
         assert!(cmd.status.faults.is_empty(), "cycle {k}: {:?}", cmd.status);
         let phases = cmd.status.phases;
         if phases[1] == Phase::Place.code() {
-            place_from.get_or_insert(k);
-            q5_travel += (cmd.arm_q_target[1][4] - frame.arm_q[1][4]).abs();
+            run.place_from.get_or_insert(k);
+            for (t, (a, b)) in travel.iter_mut().zip(cmd.arm_q_target[1].iter().zip(frame.arm_q[1].iter())) {
+                *t += (a - b).abs();
+            }
         }
-        if phases[1] == Phase::Release.code() && released.is_none() {
-            released = Some(frame.objects[1]);
+        if phases[1] == Phase::Release.code() {
+            run.released = Some(frame.objects[1]);
             break;
         }
         frame.arm_q = cmd.arm_q_target;
@@ -432,17 +447,10 @@ fn task_2_bolt_at_the_wrist_singularity_goes_above_its_hole_first() {
                 held[a] = None;
                 continue;
             }
-            let object = marc_ik::pose::pose(
-                *nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                    o.rotation[0],
-                    o.rotation[1],
-                    o.rotation[2],
-                    o.rotation[3],
-                ))
-                .to_rotation_matrix()
-                .matrix(),
-                nalgebra::Vector3::from(o.position),
-            );
+            let [w, x, y, z] = o.rotation;
+            let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+            let object =
+                marc_ik::pose::pose(*r.to_rotation_matrix().matrix(), nalgebra::Vector3::from(o.position));
             let relative = *held[a].get_or_insert(tip.inverse() * object);
             let now = tip * relative;
             let p = now.translation.vector;
@@ -450,17 +458,62 @@ fn task_2_bolt_at_the_wrist_singularity_goes_above_its_hole_first() {
             o.rotation = quaternion_of(now.rotation.matrix());
         }
     }
-    let place_from = place_from.expect("the right arm reached Place");
-    let bolt = released.unwrap_or_else(|| panic!("no release (Place from cycle {place_from})"));
-    let [ax, ay, az] = axis_of(bolt.rotation);
-    let [tx, ty, tz] = frame.targets[1];
-    let [x, y, z] = bolt.position;
-    assert!(az.abs() > libm::cosf(0.1), "let go tilted: axis [{ax}, {ay}, {az}]");
-    assert!(libm::hypotf(x - tx, y - ty) < 0.01 && (z - tz).abs() < 0.01, "let go at {:?}", bolt.position);
+    run.q5_travel = travel[4];
+    run.most_travel = travel.iter().fold(0.0f32, |m, &t| m.max(t));
+    run
+}
+
+impl PlaceRun {
+    /// The bolt was let go upright within 1 cm of its target.
+    fn assert_placed(&self) {
+        use marc_controller::task::predicates::axis_of;
+        let from = self.place_from.expect("the right arm reached Place");
+        let bolt = self.released.unwrap_or_else(|| panic!("no release (Place from cycle {from})"));
+        let [ax, ay, az] = axis_of(bolt.rotation);
+        let [tx, ty, tz] = self.target;
+        let [x, y, z] = bolt.position;
+        assert!(az.abs() > libm::cosf(0.1), "let go tilted: axis [{ax}, {ay}, {az}]");
+        assert!(
+            libm::hypotf(x - tx, y - ty) < 0.01 && (z - tz).abs() < 0.01,
+            "let go at {:?}",
+            bolt.position
+        );
+    }
+}
+
+/// Task 2: the right arm carries its bolt tilted 1.2 rad with the wrist at its singularity
+/// (q6 near 0) and joint 5 at its limit, as the shipped policy brings it (the right arm's
+/// joints, the bolt and its hole from the sensor frame of the dynamic evaluation's seed
+/// 1,000,025 at 4.75 s, `FRAME_AT_PHASE=3 release_probe`; there the place line swung the wrist
+/// and the bolt pushed the plate off the beam). The left arm sets its plate down and backs
+/// off, then the bolt goes to above its hole in joint space, and down: it is let go upright
+/// over the hole, joint 5 having turned the short way.
+#[test]
+fn task_2_bolt_at_the_wrist_singularity_goes_above_its_hole_first() {
+    let bolt = ([0.9251391, -0.08941061, 0.6364507], [0.30824187, -0.096205406, -0.5581005, 0.7643659]);
+    let tilt = libm::acosf(marc_controller::task::predicates::axis_of(bolt.1)[2].abs());
+    assert!((tilt - 1.2).abs() < 0.1, "bolt tilt {tilt}");
+    let q = [-0.8141683, 1.7419127, 1.0161455, -1.5120118, -2.9669871, -0.0893246, -1.891274];
+    let run = place_in_closed_loop(TaskId::BeamPlate, q, bolt, [0.93, -0.01, 0.61]);
+    run.assert_placed();
     // Without the detour the place line turns joint 5 the long way round (measured: 4.84 rad,
     // with it 1.62).
-    assert!(q5_travel < 3.0, "joint 5 travelled {q5_travel} rad");
-    println!("Place from cycle {place_from}, joint 5 travelled {q5_travel:.2} rad");
+    assert!(run.q5_travel < 3.0, "joint 5 travelled {} rad", run.q5_travel);
+    println!("Place from cycle {:?}, joint 5 travelled {:.2} rad", run.place_from, run.q5_travel);
+}
+
+/// Task 1: the right arm carries its bolt upside down (2.3 rad off upright) with joints 2 and
+/// 7 at their margins, 9 cm from its target (the sensor frame of the dynamic evaluation's seed
+/// 1,000,028 at 4.34 s, `FRAME_AT_PHASE=3 release_probe`; there no checked place line could
+/// be followed, the line as chosen swung the bolt into the table and the IK failed). The
+/// bolt goes to above its target in joint space, and down: it is let go upright on it.
+#[test]
+fn task_1_bolt_with_no_followable_line_goes_above_its_target_first() {
+    let bolt = ([0.8840539, -0.03835857, 0.60777664], [0.14370675, 0.63200366, 0.6679151, -0.36579928]);
+    let q = [-0.8536769, 2.042659, 0.92461634, -1.5356218, 1.6575264, 0.52225626, 3.026906];
+    let run = place_in_closed_loop(TaskId::BoltPickPlace, q, bolt, [0.93, -0.12, 0.6]);
+    run.assert_placed();
+    println!("Place from cycle {:?}, most joint travel {:.2} rad", run.place_from, run.most_travel);
 }
 
 /// Task 2: an arm approaching its bolt on the table has the policy's joint speeds capped at
