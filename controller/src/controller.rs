@@ -94,13 +94,14 @@ pub const PLACE_YAW_CANDIDATES_RAD: [f32; 8] = [
     core::f32::consts::PI,
 ];
 /// Task 2's bolt: a place line that starts with the wrist this near its singularity (|q6|, rad)
-/// first moves the bolt in joint space to above its hole. Measured, dynamic mode, seeds
+/// first moves the bolt in joint space to above its hole (and every such move, in any task,
+/// ends with the wrist at least this far from it). Measured, dynamic mode, seeds
 /// 1,000,000-1,000,099: in 5 of the 8 right-placement failures the line started with q6
 /// within 0.06-0.21 rad of 0 and joint 5 at its limit; the wrist swung at its speed limits,
 /// and the bolt ended off its hole or pushed the plate off the beam.
 pub const PLACE_WRIST_SINGULAR_RAD: f32 = 0.3;
-/// Height above the place line's goal to which task 2's bolt goes first when the line would
-/// start at the wrist singularity, m.
+/// Height above the place line's goal to which a bolt goes first in joint space (task 2's from
+/// a singular wrist; tasks 1 and 3 when no checked line can be followed), m.
 pub const PLACE_ABOVE_HOLE_M: f32 = 0.04;
 /// That joint-space move runs each joint at most at this fraction of its speed limit.
 pub const PLACE_ABOVE_HOLE_SPEED_FRACTION: f32 = 0.5;
@@ -856,8 +857,12 @@ impl<'a> Controller<'a> {
         let decision_period = dt * self.decimation.max(1) as f32;
         let box_closing = self.box_closing;
         let mut qdot_ref = [[0.0f32; ARM_DOF]; 2];
-        // How far each arm's fingertips are from what they approach, m.
+        // How far each approaching arm's fingertips are from their object, m, where the task
+        // slows the approach (else never near).
         let approach_distance = Side::ALL.map(|side| {
+            if !slows_near_object(self.task) || side.of(&self.state).phase != Phase::Approach {
+                return f32::INFINITY;
+            }
             let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
             let v = side.of(&tips).translation.vector;
             distance(&[v.x, v.y, v.z], &object)
@@ -875,15 +880,13 @@ impl<'a> Controller<'a> {
                 }
                 // Near a bolt or plate on the table the policy's approach is slowed, its
                 // direction kept (see [`APPROACH_SLOW_DISTANCE_M`]).
-                let fastest = proposal.iter().fold(0.0f32, |m, v| m.max(libm::fabsf(*v)));
-                if phase == Phase::Approach
-                    && slows_near_object(self.task)
-                    && *side.of(&approach_distance) < APPROACH_SLOW_DISTANCE_M
-                    && fastest > APPROACH_SLOW_SPEED_RAD_S
-                {
-                    let scale = APPROACH_SLOW_SPEED_RAD_S / fastest;
-                    for v in proposal.iter_mut() {
-                        *v *= scale;
+                if *side.of(&approach_distance) < APPROACH_SLOW_DISTANCE_M {
+                    let fastest = proposal.iter().fold(0.0f32, |m, v| m.max(libm::fabsf(*v)));
+                    if fastest > APPROACH_SLOW_SPEED_RAD_S {
+                        let scale = APPROACH_SLOW_SPEED_RAD_S / fastest;
+                        for v in proposal.iter_mut() {
+                            *v *= scale;
+                        }
                     }
                 }
             } else if let Some(line) = st.line.as_mut()
