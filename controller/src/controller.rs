@@ -60,11 +60,18 @@ pub const RETREAT_HEIGHT_M: f32 = 0.10;
 /// Fastest measured joint speed at which an arm at the end of an IK line counts as at rest,
 /// rad/s (a 1 m lever then moves its fingertips under 3 cm/s).
 pub const SETTLED_JOINT_SPEED_RAD_S: f32 = 0.03;
-/// Fastest turn of the bolt on task 2's and task 3's right-arm place lines, rad/s. Measured
+/// Fastest turn of the bolt on task 2's right-arm place line, rad/s. Measured
 /// for task 2 on 30 dynamic seeds with the bound on both arms' place lines: 23 episodes
 /// complete, against 16 at 0.75 rad/s and 12 at 1.0; at 0.5 the last placements already end
 /// near the evaluation's 10 s.
 pub const IK_TURN_SPEED_RAD_S: f32 = 0.5;
+/// Fastest turn of the bolt on task 3's right-arm place line, rad/s: the bolt handed over
+/// turns by up to 2.5 rad to stand upright with the gripper pointing down. Measured, dynamic
+/// mode, right placement, 100 seeds (1,000 seeds) with the shipped bundle and with one trained
+/// on this code (`runs/ho-c`): 0.5 rad/s 97 %, 71 % (that policy's slower hand-over left the
+/// turn unfinished at the evaluation's 10 s); 0.75 97 (98) %, 95 (93) %; 1.0 97 (99) %, 95 (93)
+/// %; 1.5 97 %, 95 %.
+pub const HANDOVER_PLACE_TURN_SPEED_RAD_S: f32 = 1.0;
 /// Task 4: how far above its handle bar a gripper first goes, turned straight down across the
 /// bar, before it descends onto the bar, m.
 pub const BOX_PREGRASP_HEIGHT_M: f32 = 0.10;
@@ -131,6 +138,17 @@ pub const PLACE_CHECK_WAYPOINTS: usize = 6;
 /// that flips or swings through its singularity (q6 near 0) jumps by more. Measured, task 1,
 /// 1,000 dynamic seeds, right placement: 0.5 rad 90 %, 0.8 92 %, 1.2 94 %, 1.6 93 %.
 pub const PLACE_CHECK_MAX_STEP_RAD: f32 = 1.2;
+
+/// Task 3: a receive line that has run out of time with the right fingertips farther than
+/// this from the grasp point does not close the gripper: it starts again from where the arm
+/// is (a gripper closed on nothing, the left arm lets go of the bolt), m.
+pub const RECEIVE_CONFIRM_M: f32 = 0.02;
+/// Task 3: receive lines checked before the line as chosen is taken: the fingers rolled the
+/// short way and the other way round (`Controller::receive_line`).
+pub const RECEIVE_CANDIDATES: u8 = 2;
+/// Most times a receive line starts again that way; then the arm holds (the left arm keeps the
+/// bolt).
+pub const MAX_RECEIVE_RETRIES: u8 = 2;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -224,6 +242,12 @@ enum LineStage {
         next: u8,
         /// Whether the line may still make the detour.
         detour: bool,
+    },
+    /// Task 3's receive: the arm holds while the receive line's candidate `next` is checked
+    /// (one per cycle; [`Controller::receive_line`]).
+    ReceiveCheck {
+        /// The candidate checked next.
+        next: u8,
     },
 }
 
@@ -345,6 +369,8 @@ struct ArmState {
     /// Place lines started again from where the arm is, after one ended with the object not
     /// upright in the grip.
     place_retries: u8,
+    /// Receive lines started again after one ran out of time short of the grasp point.
+    receive_retries: u8,
 }
 
 impl ArmState {
@@ -356,6 +382,7 @@ impl ArmState {
         increment: [0.0; ARM_DOF],
         pregrasp_q: None,
         place_retries: 0,
+        receive_retries: 0,
     };
 }
 
@@ -586,14 +613,14 @@ impl<'a> Controller<'a> {
                 continue;
             }
             if ready {
-                let line = if self.task == TaskId::BoltHandover && side == Side::Right {
-                    self.receive_line(tip_pose, frame, object)
+                let goal = if self.task == TaskId::BoltHandover && side == Side::Right {
+                    receive_goal(tip_pose, frame, object, false)
                 } else {
-                    self.grasp_line(tip_pose, side, frame, object)
+                    self.grasp_line(tip_pose, side, frame, object).goal
                 };
                 let reachable = side
                     .of(self.filter.arms())
-                    .solve_nearest(&line.goal, ToolFrame::Fingertips, side.of(&frame.arm_q))
+                    .solve_nearest(&goal, ToolFrame::Fingertips, side.of(&frame.arm_q))
                     .is_ok_and(|sol| sol.within_limits);
                 *side.of_mut(&mut may_start) = reachable;
             }
@@ -696,6 +723,50 @@ impl<'a> Controller<'a> {
             let next = self.place_line(tip_pose, side, frame, target, detour, candidate);
             side.of_mut(&mut self.state).line = Some(next);
         }
+        // Task 3's receive in stages: the next candidate line checked; a line out of time
+        // short of the grasp point starts again (see [`RECEIVE_CONFIRM_M`]).
+        if self.task == TaskId::BoltHandover {
+            let side = Side::Right;
+            let st = side.of(&self.state);
+            let tip_pose = side.of(&tips);
+            let tip = tip_pose.translation.vector;
+            let qdot = side.of(&frame.arm_qdot);
+            let tol = self.phase_params.place_tolerance_m;
+            let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
+            // `None`: the line stays as it is.
+            let next = match st.line {
+                Some(line) if st.phase == Phase::Receive && !st.gripper_closed => match line.stage {
+                    LineStage::ReceiveCheck { next } => {
+                        Some(Some(self.receive_line(tip_pose, frame, object, next)))
+                    }
+                    LineStage::Final
+                        if line.finished(&tip, qdot, tol)
+                            && distance(&[tip.x, tip.y, tip.z], &object) > RECEIVE_CONFIRM_M =>
+                    {
+                        // Started again, or, out of retries, none: the arm holds.
+                        Some(
+                            (st.receive_retries < MAX_RECEIVE_RETRIES)
+                                .then(|| self.receive_line(tip_pose, frame, object, 0)),
+                        )
+                    }
+                    _ => None,
+                },
+                _ => None,
+            };
+            let retried = next.is_some() && st.line.is_some_and(|l| l.stage == LineStage::Final);
+            let st = side.of_mut(&mut self.state);
+            match next {
+                None => {}
+                Some(Some(line)) => {
+                    st.receive_retries += u8::from(retried);
+                    st.line = Some(line);
+                }
+                Some(None) => {
+                    faults = faults.union(Faults::IK_FAILED);
+                    st.phase = Phase::Hold;
+                }
+            }
+        }
         // A bolt's place line (tasks 1 and 3) that has ended with the bolt not upright (it
         // turns in the fingers; task 3's right gripper holds it by one end) starts again from
         // where the arm is, aimed by the bolt as it is measured now (measured, task 3, dynamic
@@ -763,7 +834,7 @@ impl<'a> Controller<'a> {
                             .map_or_else(|| self.grasp_line(tip_pose, side, frame, object), |(up, _)| up),
                     ),
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
-                    Phase::Receive => Some(self.receive_line(tip_pose, frame, object)),
+                    Phase::Receive => Some(self.receive_line(tip_pose, frame, object, 0)),
                     Phase::Place => Some(self.place_line(tip_pose, side, frame, target, true, 0)),
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
@@ -1315,7 +1386,11 @@ impl<'a> Controller<'a> {
         // (measured, dynamic mode: timed by its 0.1 m length alone, the wrist lagged the turn,
         // the line ended short of its goal and the bolt was let go tilted 1-1.5 rad, 0.1-0.15 m
         // from the hole).
-        let turn_speed = (bolt_on_plate || handed_over).then_some(IK_TURN_SPEED_RAD_S);
+        let turn_speed = if handed_over {
+            Some(HANDOVER_PLACE_TURN_SPEED_RAD_S)
+        } else {
+            bolt_on_plate.then_some(IK_TURN_SPEED_RAD_S)
+        };
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, turn_speed, self.dt)
     }
 
@@ -1327,13 +1402,29 @@ impl<'a> Controller<'a> {
     /// fingertips back out (measured, dynamic mode, filter on: receipt 30 % of 30 episodes
     /// turning, 90 % keeping the axis); fingers left opening along the bolt touched the left
     /// gripper's fingers (self-collisions in 11 of those 30 episodes).
-    fn receive_line(&self, tip: &Pose<f32>, frame: &SensorFrame, point: [f32; 3]) -> IkLine {
-        let rotation = match frame.objects.first() {
-            Some(bolt) => receive_rotation(tip.rotation.matrix(), bolt.rotation),
-            None => *tip.rotation.matrix(),
-        };
-        let goal = pose(rotation, Vector3::from(point));
-        IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, None, self.dt)
+    ///
+    /// The line is checked before it starts, one candidate per cycle from `candidate` on (0
+    /// when the receive begins; the arm holds meanwhile, [`LineStage::ReceiveCheck`]): the
+    /// fingers rolled the short way, then the other way round; when neither can be followed,
+    /// the line as chosen. Measured, dynamic mode, 100 seeds, with a policy trained on this
+    /// code (`runs/ho-c`): without the check, in 43 episodes the line began with the right
+    /// wrist's joints 6 and 7 at their margins, the nearest IK solution along it jumped, and
+    /// the arm swung away from the bolt at its speed limits (receipt 57 %; with the check
+    /// 99 %). A joint-space move to 6 cm before the grasp point where neither passed (8
+    /// approach directions about the bolt, either way round) did no better for that policy
+    /// and worse for the shipped one (receipt 97 → 88 %, 0.05 self-collisions per episode).
+    fn receive_line(&self, tip: &Pose<f32>, frame: &SensorFrame, point: [f32; 3], candidate: u8) -> IkLine {
+        let line = |goal| IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, None, self.dt);
+        if candidate >= RECEIVE_CANDIDATES {
+            return line(receive_goal(tip, frame, point, false));
+        }
+        let goal = receive_goal(tip, frame, point, candidate == 1);
+        if self.followable(tip, Side::Right, frame, &goal) {
+            return line(goal);
+        }
+        let mut hold = line(*tip);
+        hold.stage = LineStage::ReceiveCheck { next: candidate.saturating_add(1) };
+        hold
     }
 
     /// Task 4, arm `side` at `q` with its fingertips at `tip`: the first two stages of the
@@ -1464,6 +1555,23 @@ impl<'a> Controller<'a> {
         let goal = pose(*from.rotation.matrix(), Vector3::new(x, y, z));
         IkLine::new(*from, goal, self.phase_params.ik_speed_m_s, None, self.dt)
     }
+}
+
+/// Task 3: the goal of the receive line from the right fingertips at `tip` to `point` on the
+/// bolt: the gripper axis kept, rolled by [`receive_rotation`], and with `other_way` half a
+/// turn further (the fingers are symmetric).
+fn receive_goal(tip: &Pose<f32>, frame: &SensorFrame, point: [f32; 3], other_way: bool) -> Pose<f32> {
+    let mut rotation = match frame.objects.first() {
+        Some(bolt) => receive_rotation(tip.rotation.matrix(), bolt.rotation),
+        None => *tip.rotation.matrix(),
+    };
+    if other_way {
+        for c in 0..2 {
+            let col = -rotation.column(c).into_owned();
+            rotation.set_column(c, &col);
+        }
+    }
+    pose(rotation, Vector3::from(point))
 }
 
 /// Task 3: the right gripper's rotation `r` rolled about its own axis (its z column) the short

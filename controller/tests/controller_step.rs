@@ -554,3 +554,154 @@ fn task_2_approach_slows_near_the_bolt() {
     assert!(far > APPROACH_SLOW_SPEED_RAD_S, "far: {far} rad/s");
     println!("fastest joint near {near:.3}, far {far:.3} rad/s");
 }
+
+/// What [`receive_in_closed_loop`] saw of the right arm's receive.
+struct ReceiveRun {
+    /// Cycle the right arm entered Receive.
+    receive_from: Option<u32>,
+    /// Right fingertips to the grasp point when Receive began, and the most during it, m.
+    start_distance: f32,
+    most_distance: f32,
+    /// Right fingertips to the grasp point in each cycle the right gripper was commanded
+    /// closed during Receive, m.
+    closed_at: Vec<f32>,
+    /// Cycle the right arm left Receive for Transport.
+    received_at: Option<u32>,
+    /// Whether the left gripper was ever commanded open.
+    left_let_go: bool,
+}
+
+/// Task 3 in closed loop (the joints where the command puts them), from the recorded right
+/// arm `q_right` and the bolt as the left gripper holds it (`bolt`: position, quaternion),
+/// the left arm `q_left` holding it: the left arm grasps (its fingertips at the bolt already)
+/// and offers it, the right arm receives it. With `shift`, the bolt is moved by that much
+/// (m) 10 cycles into the receive (the line's goal is stale from then on).
+fn receive_in_closed_loop(
+    q_left: [f32; 7],
+    q_right: [f32; 7],
+    bolt: ([f32; 3], [f32; 4]),
+    shift: Option<[f32; 3]>,
+) -> ReceiveRun {
+    use marc_controller::task::predicates::{RECEIVE_GRASP_OFFSET_M, bolt_axis_point};
+    const SHIFT_AFTER_CYCLES: u32 = 10;
+    let task = TaskId::BoltHandover;
+    let mut fixture = OwnedBundle::seeded(task, 0x601D_0005);
+    for agent in fixture.agents.iter_mut() {
+        let n = agent.action_scale.len() / 4;
+        agent.action_scale = support::bundle_fixture::le_bytes(&vec![1e-9; n]);
+    }
+    let bytes = fixture.to_bytes();
+    let mut c = controller(&bytes);
+    let arms = [left(), ArmModel::new(&marc_ik::RIGHT_ARM).expect("arm")];
+    let mut frame = selftest::first_frame(task, &arms[0]);
+    frame.obstacle_count = 0;
+    frame.arm_q = [q_left, q_right];
+    (frame.objects[0].position, frame.objects[0].rotation) = bolt;
+    frame.targets = [[0.7, 0.0, 0.8], [0.82, -0.34, 0.6]];
+    let grasp_distance = |frame: &SensorFrame| {
+        let left_tip = arms[0].forward(&frame.arm_q[0], ToolFrame::Fingertips).translation.vector;
+        let right_tip = arms[1].forward(&frame.arm_q[1], ToolFrame::Fingertips).translation.vector;
+        let [cx, cy, cz] = frame.objects[0].position;
+        let away = [2.0 * cx - left_tip.x, 2.0 * cy - left_tip.y, 2.0 * cz - left_tip.z];
+        let p = bolt_axis_point(
+            frame.objects[0].position,
+            frame.objects[0].rotation,
+            away,
+            RECEIVE_GRASP_OFFSET_M,
+        );
+        (right_tip - nalgebra::Vector3::from(p)).norm()
+    };
+    let mut run = ReceiveRun {
+        receive_from: None,
+        start_distance: 0.0,
+        most_distance: 0.0,
+        closed_at: Vec::new(),
+        received_at: None,
+        left_let_go: false,
+    };
+    for k in 0..1500u32 {
+        let cmd = c.step(&frame);
+        assert!(cmd.status.faults.is_empty(), "cycle {k}: {:?}", cmd.status);
+        let right = cmd.status.phases[1];
+        run.left_let_go |= !cmd.gripper_closed[0] && run.receive_from.is_some();
+        if right == Phase::Receive.code() {
+            if run.receive_from.is_none() {
+                run.receive_from = Some(k);
+                run.start_distance = grasp_distance(&frame);
+            }
+            // The line has begun (after its check, a cycle or two) and heads for the bolt.
+            if let Some([dx, dy, dz]) = shift
+                && run.receive_from == Some(k.saturating_sub(SHIFT_AFTER_CYCLES))
+            {
+                let [x, y, z] = frame.objects[0].position;
+                frame.objects[0].position = [x + dx, y + dy, z + dz];
+            }
+            let d = grasp_distance(&frame);
+            run.most_distance = run.most_distance.max(d);
+            if cmd.gripper_closed[1] {
+                run.closed_at.push(d);
+            }
+        } else if run.receive_from.is_some() {
+            assert_eq!(right, Phase::Transport.code(), "cycle {k}: {:?}", cmd.status);
+            run.received_at = Some(k);
+            break;
+        }
+        frame.arm_q = cmd.arm_q_target;
+        frame.arm_qdot = cmd.arm_qdot;
+        frame.sequence += 1;
+        frame.timestamp_us += 10_000;
+    }
+    run
+}
+
+/// The sensor frame of the dynamic evaluation's seed 1,000,003 at 4.02 s with a policy trained
+/// on this code (`runs/ho-c`, `FRAME_AT_PHASE=6 release_probe`): the left gripper holds the
+/// bolt tilted 0.55 rad, the right fingertips are near it with joint 7 at its limit.
+const HANDOVER_Q_LEFT: [f32; 7] =
+    [-0.281006, 1.7074282, -2.334036, 0.29950055, 1.6364384, 2.073881, 0.5938289];
+const HANDOVER_Q_RIGHT: [f32; 7] =
+    [-0.34311134, 1.9916823, 0.33345115, -1.7440629, 2.246259, 2.0850515, -3.0542836];
+const HANDOVER_BOLT: ([f32; 3], [f32; 4]) =
+    ([0.8176416, -0.065183006, 0.70889926], [0.950241, -0.26462707, 0.16344933, -0.017285243]);
+
+/// Task 3: from there the receive line with the fingers rolled the short way cannot be
+/// followed (the nearest IK solutions along it jump, and the arm swung away from the bolt at
+/// its speed limits); the line rolled the other way round can. The right fingertips go
+/// straight to the grasp point and close there.
+#[test]
+fn task_3_receive_takes_the_line_it_can_follow() {
+    let run = receive_in_closed_loop(HANDOVER_Q_LEFT, HANDOVER_Q_RIGHT, HANDOVER_BOLT, None);
+    let from = run.receive_from.expect("the right arm began its receive");
+    let at = run.received_at.unwrap_or_else(|| panic!("no receipt (Receive from cycle {from})"));
+    assert!(
+        run.most_distance < run.start_distance + 0.01,
+        "fingertips went {:.3} m from the grasp point (from {:.3})",
+        run.most_distance,
+        run.start_distance
+    );
+    let closed = run.closed_at.iter().fold(0.0f32, |m, &d| m.max(d));
+    assert!(!run.closed_at.is_empty() && closed < 0.01, "closed {closed:.3} m from the grasp point");
+    println!(
+        "Receive cycles {from}..{at}, from {:.3} m, at most {:.3} m, closed within {closed:.4} m",
+        run.start_distance, run.most_distance
+    );
+}
+
+/// Task 3: a bolt that moves 4 cm once the receive line has begun leaves the line's goal
+/// behind; the line that ends there does not close the gripper on nothing (the left gripper
+/// would let go): it starts again, and the gripper closes on the bolt where it is.
+#[test]
+fn task_3_receive_does_not_close_short_of_the_bolt() {
+    use marc_controller::controller::RECEIVE_CONFIRM_M;
+    let run =
+        receive_in_closed_loop(HANDOVER_Q_LEFT, HANDOVER_Q_RIGHT, HANDOVER_BOLT, Some([0.0, 0.0, 0.04]));
+    let from = run.receive_from.expect("the right arm began its receive");
+    run.received_at.unwrap_or_else(|| panic!("no receipt (Receive from cycle {from})"));
+    let closed = run.closed_at.iter().fold(0.0f32, |m, &d| m.max(d));
+    assert!(
+        !run.closed_at.is_empty() && closed < RECEIVE_CONFIRM_M,
+        "closed {closed:.3} m from the grasp point"
+    );
+    assert!(!run.left_let_go, "the left gripper opened before the receipt");
+    println!("closed within {closed:.4} m");
+}
