@@ -733,37 +733,31 @@ impl<'a> Controller<'a> {
             let qdot = side.of(&frame.arm_qdot);
             let tol = self.phase_params.place_tolerance_m;
             let (object, _) = self.object_and_target(side, frame, &tips[0].translation.vector);
-            // `None`: the line stays as it is.
-            let next = match st.line {
-                Some(line) if st.phase == Phase::Receive && !st.gripper_closed => match line.stage {
-                    LineStage::ReceiveCheck { next } => {
-                        Some(Some(self.receive_line(tip_pose, frame, object, next)))
+            if let Some(line) = st.line
+                && st.phase == Phase::Receive
+                && !st.gripper_closed
+            {
+                if let LineStage::ReceiveCheck { next } = line.stage {
+                    let checked = self.receive_line(tip_pose, frame, object, next);
+                    side.of_mut(&mut self.state).line = Some(checked);
+                } else if line.stage == LineStage::Final
+                    && line.finished(&tip, qdot, tol)
+                    && distance(&[tip.x, tip.y, tip.z], &object) > RECEIVE_CONFIRM_M
+                {
+                    // Started again; out of retries, the arm holds.
+                    let again = (st.receive_retries < MAX_RECEIVE_RETRIES)
+                        .then(|| self.receive_line(tip_pose, frame, object, 0));
+                    let st = side.of_mut(&mut self.state);
+                    match again {
+                        Some(again) => {
+                            st.line = Some(again);
+                            st.receive_retries += 1;
+                        }
+                        None => {
+                            faults = faults.union(Faults::IK_FAILED);
+                            st.phase = Phase::Hold;
+                        }
                     }
-                    LineStage::Final
-                        if line.finished(&tip, qdot, tol)
-                            && distance(&[tip.x, tip.y, tip.z], &object) > RECEIVE_CONFIRM_M =>
-                    {
-                        // Started again, or, out of retries, none: the arm holds.
-                        Some(
-                            (st.receive_retries < MAX_RECEIVE_RETRIES)
-                                .then(|| self.receive_line(tip_pose, frame, object, 0)),
-                        )
-                    }
-                    _ => None,
-                },
-                _ => None,
-            };
-            let retried = next.is_some() && st.line.is_some_and(|l| l.stage == LineStage::Final);
-            let st = side.of_mut(&mut self.state);
-            match next {
-                None => {}
-                Some(Some(line)) => {
-                    st.receive_retries += u8::from(retried);
-                    st.line = Some(line);
-                }
-                Some(None) => {
-                    faults = faults.union(Faults::IK_FAILED);
-                    st.phase = Phase::Hold;
                 }
             }
         }

@@ -385,6 +385,17 @@ struct PlaceRun {
     place_from: Option<u32>,
 }
 
+/// A seeded bundle for `task` whose policies barely move the arms (action scale 1e-9): the
+/// phase machine's lines do the moving.
+fn still_policies(task: TaskId, seed: u64) -> Vec<u8> {
+    let mut fixture = OwnedBundle::seeded(task, seed);
+    for agent in fixture.agents.iter_mut() {
+        let n = agent.action_scale.len() / 4;
+        agent.action_scale = support::bundle_fixture::le_bytes(&vec![1e-9; n]);
+    }
+    fixture.to_bytes()
+}
+
 /// The right arm of `task` at `q_right` holding its bolt `bolt` (position, quaternion) for
 /// `target`, in a kinematic closed loop with the policies' actions scaled to nothing (the arms
 /// hold still under them); task 2's left arm first sets its plate down 3 cm ahead of its
@@ -397,12 +408,7 @@ fn place_in_closed_loop(
     target: [f32; 3],
 ) -> PlaceRun {
     use marc_controller::task::observation::quaternion_of;
-    let mut fixture = OwnedBundle::seeded(task, 0x601D_0002);
-    for agent in fixture.agents.iter_mut() {
-        let n = agent.action_scale.len() / 4;
-        agent.action_scale = support::bundle_fixture::le_bytes(&vec![1e-9; n]);
-    }
-    let bytes = fixture.to_bytes();
+    let bytes = still_policies(task, 0x601D_0002);
     let mut c = controller(&bytes);
     let arms = [left(), ArmModel::new(&marc_ik::RIGHT_ARM).expect("arm")];
     let mut frame = selftest::first_frame(task, &arms[0]);
@@ -585,12 +591,7 @@ fn receive_in_closed_loop(
     use marc_controller::task::predicates::{RECEIVE_GRASP_OFFSET_M, bolt_axis_point};
     const SHIFT_AFTER_CYCLES: u32 = 10;
     let task = TaskId::BoltHandover;
-    let mut fixture = OwnedBundle::seeded(task, 0x601D_0005);
-    for agent in fixture.agents.iter_mut() {
-        let n = agent.action_scale.len() / 4;
-        agent.action_scale = support::bundle_fixture::le_bytes(&vec![1e-9; n]);
-    }
-    let bytes = fixture.to_bytes();
+    let bytes = still_policies(task, 0x601D_0005);
     let mut c = controller(&bytes);
     let arms = [left(), ArmModel::new(&marc_ik::RIGHT_ARM).expect("arm")];
     let mut frame = selftest::first_frame(task, &arms[0]);
