@@ -1401,10 +1401,10 @@ impl<'a> Controller<'a> {
     /// when the receive begins; the arm holds meanwhile, [`LineStage::ReceiveCheck`]): the
     /// fingers rolled the short way, then the other way round; when neither can be followed,
     /// the line as chosen. Measured, dynamic mode, 100 seeds, with a policy trained on this
-    /// code (`runs/ho-c`): without the check, in 43 episodes the line began with the right
-    /// wrist's joints 6 and 7 at their margins, the nearest IK solution along it jumped, and
-    /// the arm swung away from the bolt at its speed limits (receipt 57 %; with the check
-    /// 99 %). A joint-space move to 6 cm before the grasp point where neither passed (8
+    /// code (`runs/ho-c`): receipt 57 % without the check, 99 % with it. Traced without it
+    /// (seed 1,000,003, `release_probe`): the line began with the right wrist's joints 6 and 7
+    /// at their margins, the nearest IK solution along it jumped, and the arm swung 0.5 m away
+    /// from the bolt at its speed limits. A joint-space move to 6 cm before the grasp point where neither passed (8
     /// approach directions about the bolt, either way round) did no better for that policy
     /// and worse for the shipped one (receipt 97 → 88 %, 0.05 self-collisions per episode).
     fn receive_line(&self, tip: &Pose<f32>, frame: &SensorFrame, point: [f32; 3], candidate: u8) -> IkLine {
