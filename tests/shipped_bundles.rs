@@ -111,13 +111,14 @@ fn box_transport_bundle_kinematic_with_the_filter() {
 #[test]
 fn bolt_handover_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BoltHandover, Fidelity::Dynamic, 30);
-    // Measured on these 30 seeds: pick-up 100 / 97 % (the left's pick, the right's receipt),
-    // placement 97 / 97 % (the hand-over 29/30, the bolt installed 29/30), no self-collision
-    // (one, the left fingers opening against the right ones, before the right gripper took
-    // the bolt 5 mm nearer its end), no fallback. Before the place line was checked for wrist
-    // flips and started again for a bolt not upright: 24/30 installed.
-    assert!(t.picked[0] >= 29 && t.picked[1] >= 28, "{t:?}");
-    assert!(t.placed[0] >= 28 && t.placed[1] >= 28, "{t:?}");
+    // Measured on these 30 seeds: pick-up 100 / 100 % (the left's pick, the right's receipt),
+    // placement 100 / 100 % (the hand-over, the bolt installed), no self-collision (one, the
+    // left fingers opening against the right ones, before the right gripper took the bolt 5 mm
+    // nearer its end), no fallback. Before the right wrist rolled ahead of the receive line:
+    // 97 / 97 %; before the place line was checked for wrist flips and started again for a
+    // bolt not upright: 24/30 installed.
+    assert!(t.picked[0] >= 29 && t.picked[1] >= 29, "{t:?}");
+    assert!(t.placed[0] >= 29 && t.placed[1] >= 29, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }

@@ -149,6 +149,13 @@ pub const RECEIVE_CANDIDATES: u8 = 2;
 /// Most times a receive line starts again that way; then the arm holds (the left arm keeps the
 /// bolt).
 pub const MAX_RECEIVE_RETRIES: u8 = 2;
+/// Task 3: the right wrist's roll before the receive line (`Controller::receive_roll`) at this
+/// fraction of each joint's speed limit.
+pub const RECEIVE_ROLL_SPEED_FRACTION: f32 = 0.5;
+/// Task 3: the roll before the receive line is a wrist roll only: joints 1-6 move no more
+/// than this, rad. A roll that needs more (joint 7 at its limit: the nearest solution flips
+/// the wrist) swung the fingertips 30 cm in joint space (`Controller::receive_roll`).
+pub const RECEIVE_ROLL_MAX_JOINT_STEP_RAD: f32 = 0.2;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
 type WheelPolicy<'a> = AgentPolicy<'a, WHEEL_ACTION_DIM>;
@@ -249,6 +256,9 @@ enum LineStage {
         /// The candidate checked next.
         next: u8,
     },
+    /// Task 3's receive: a joint-space move that rolls the right gripper about its axis where
+    /// it is ([`Controller::receive_roll`]); the receive line follows.
+    ReceiveRoll,
 }
 
 impl IkLine {
@@ -740,6 +750,9 @@ impl<'a> Controller<'a> {
                 if let LineStage::ReceiveCheck { next } = line.stage {
                     let checked = self.receive_line(tip_pose, frame, object, next);
                     side.of_mut(&mut self.state).line = Some(checked);
+                } else if line.stage == LineStage::ReceiveRoll && line.arrived(&tip, qdot, tol) {
+                    let receive = self.receive_line(tip_pose, frame, object, 0);
+                    side.of_mut(&mut self.state).line = Some(receive);
                 } else if line.stage == LineStage::Final
                     && line.finished(&tip, qdot, tol)
                     && distance(&[tip.x, tip.y, tip.z], &object) > RECEIVE_CONFIRM_M
@@ -828,7 +841,10 @@ impl<'a> Controller<'a> {
                             .map_or_else(|| self.grasp_line(tip_pose, side, frame, object), |(up, _)| up),
                     ),
                     Phase::Grasp => Some(self.grasp_line(tip_pose, side, frame, object)),
-                    Phase::Receive => Some(self.receive_line(tip_pose, frame, object, 0)),
+                    Phase::Receive => Some(
+                        self.receive_roll(tip_pose, frame, object)
+                            .unwrap_or_else(|| self.receive_line(tip_pose, frame, object, 0)),
+                    ),
                     Phase::Place => Some(self.place_line(tip_pose, side, frame, target, true, 0)),
                     Phase::Lift => {
                         Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + self.phase_params.lift_height_m]))
@@ -1386,6 +1402,49 @@ impl<'a> Controller<'a> {
             bolt_on_plate.then_some(IK_TURN_SPEED_RAD_S)
         };
         IkLine::new(*tip, goal, self.phase_params.ik_speed_m_s, turn_speed, self.dt)
+    }
+
+    /// Task 3: the joint-space move that rolls the right gripper about its axis, the
+    /// fingertips at `tip` where they are, so that its fingers close across the bolt
+    /// ([`receive_rotation`]), at [`RECEIVE_ROLL_SPEED_FRACTION`] of the speed limits; the
+    /// straight receive line to `point` follows, its roll already done
+    /// ([`Self::receive_line`], checked as ever). A wrist roll only: `None` when joints 1-6
+    /// would move more than [`RECEIVE_ROLL_MAX_JOINT_STEP_RAD`], when it is out of the limits
+    /// or when there is nothing to roll; then the receive line rolls on the way.
+    ///
+    /// Measured, dynamic mode, filter on, the shipped bundle (`marc eval --task bolt-handover
+    /// --mode dynamic`): receipt / right placement 97 / 97 → 100 / 100 % on 100 seeds, 98.6 /
+    /// 98.6 → 99.6 / 99.5 % on 1,000; the policy of `runs/ho-c` 99 / 93 % (rounded) → 99.9 /
+    /// 93.9 % on 1,000. Without the wrist-only rule, where joint 7 was at its limit, the nearest
+    /// solution flipped the wrist and the move swung the fingertips 30 cm (traced, seed
+    /// 1,000,000, a policy trained with this roll in its receipt grant, not kept).
+    fn receive_roll(&self, tip: &Pose<f32>, frame: &SensorFrame, point: [f32; 3]) -> Option<IkLine> {
+        let mut goal = receive_goal(tip, frame, point, false);
+        goal.translation = tip.translation;
+        if marc_ik::path::turn_angle(tip, &goal) < 1e-3 {
+            return None;
+        }
+        let arm = Side::Right.of(self.filter.arms());
+        let q = Side::Right.of(&frame.arm_q);
+        let sol = arm.solve_nearest(&goal, ToolFrame::Fingertips, q).ok().filter(|s| {
+            s.within_limits
+                && s.q
+                    .iter()
+                    .zip(q.iter())
+                    .take(ARM_DOF - 1)
+                    .all(|(a, b)| libm::fabsf(a - b) <= RECEIVE_ROLL_MAX_JOINT_STEP_RAD)
+        })?;
+        let mut roll = IkLine::joint_move(
+            *tip,
+            goal,
+            *q,
+            sol.q,
+            arm.speed_limits(),
+            RECEIVE_ROLL_SPEED_FRACTION,
+            self.dt,
+        );
+        roll.stage = LineStage::ReceiveRoll;
+        Some(roll)
     }
 
     /// Task 3: the IK line that takes the right fingertips to `point` on the bolt held by the

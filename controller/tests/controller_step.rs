@@ -575,6 +575,8 @@ struct ReceiveRun {
     received_at: Option<u32>,
     /// Whether the left gripper was ever commanded open.
     left_let_go: bool,
+    /// The right fingertip frame in each cycle of Receive.
+    right_tips: Vec<marc_ik::Pose<f32>>,
 }
 
 /// Task 3 in closed loop (the joints where the command puts them), from the recorded right
@@ -619,6 +621,7 @@ fn receive_in_closed_loop(
         closed_at: Vec::new(),
         received_at: None,
         left_let_go: false,
+        right_tips: Vec::new(),
     };
     for k in 0..1500u32 {
         let cmd = c.step(&frame);
@@ -637,6 +640,7 @@ fn receive_in_closed_loop(
                 let [x, y, z] = frame.objects[0].position;
                 frame.objects[0].position = [x + dx, y + dy, z + dz];
             }
+            run.right_tips.push(arms[1].forward(&frame.arm_q[1], ToolFrame::Fingertips));
             let d = grasp_distance(&frame);
             run.most_distance = run.most_distance.max(d);
             if cmd.gripper_closed[1] {
@@ -705,4 +709,30 @@ fn task_3_receive_does_not_close_short_of_the_bolt() {
     );
     assert!(!run.left_let_go, "the left gripper opened before the receipt");
     println!("closed within {closed:.4} m");
+}
+
+/// Task 3: with the right wrist clear of its limits the gripper first rolls where it is (a
+/// wrist roll, as training grants the receipt), then goes straight to the grasp point with
+/// that rotation: by the time the fingertips have moved 5 mm the gripper has turned to within
+/// 0.05 rad of its rotation at the close (a line that rolls on the way has turned a tenth).
+#[test]
+fn task_3_receive_rolls_the_wrist_before_the_line() {
+    let mut q_right = HANDOVER_Q_RIGHT;
+    q_right[6] = -2.2;
+    let run = receive_in_closed_loop(HANDOVER_Q_LEFT, q_right, HANDOVER_BOLT, None);
+    let from = run.receive_from.expect("the right arm began its receive");
+    run.received_at.unwrap_or_else(|| panic!("no receipt (Receive from cycle {from})"));
+    let closed = run.closed_at.iter().fold(0.0f32, |m, &d| m.max(d));
+    assert!(!run.closed_at.is_empty() && closed < 0.01, "closed {closed:.3} m from the grasp point");
+    let (first, last) = (run.right_tips[0], *run.right_tips.last().expect("cycles"));
+    let turn = marc_ik::path::turn_angle(&first, &last);
+    assert!(turn > 0.3, "the receive turned the gripper only {turn:.3} rad");
+    let moved = run
+        .right_tips
+        .iter()
+        .find(|t| (t.translation.vector - first.translation.vector).norm() > 0.005)
+        .expect("the fingertips moved");
+    let left = marc_ik::path::turn_angle(moved, &last);
+    assert!(left < 0.05, "{left:.3} rad of the {turn:.3} rad turn left when the fingertips moved 5 mm");
+    println!("turned {turn:.3} rad, {left:.4} rad left at 5 mm, closed within {closed:.4} m");
 }
