@@ -153,8 +153,10 @@ pub const MAX_RECEIVE_RETRIES: u8 = 2;
 /// fraction of each joint's speed limit.
 pub const RECEIVE_ROLL_SPEED_FRACTION: f32 = 0.5;
 /// Task 3: the roll before the receive line is a wrist roll only: joints 1-6 move no more
-/// than this, rad. A roll that needs more (joint 7 at its limit: the nearest solution flips
-/// the wrist) swung the fingertips 30 cm in joint space (`Controller::receive_roll`).
+/// than this, rad, and joint 7 no more than a quarter turn (the roll the short way) and this.
+/// A roll that needs more (joint 7 at its limit: the nearest solution flips the wrist) swung
+/// the fingertips 30 cm in joint space (`Controller::receive_roll`); past its limit joint 7
+/// would roll the long way round, the open fingers sweeping past the bolt.
 pub const RECEIVE_ROLL_MAX_JOINT_STEP_RAD: f32 = 0.2;
 
 type ArmPolicy<'a> = AgentPolicy<'a, ARM_ACTION_DIM>;
@@ -1409,8 +1411,9 @@ impl<'a> Controller<'a> {
     /// ([`receive_rotation`]), at [`RECEIVE_ROLL_SPEED_FRACTION`] of the speed limits; the
     /// straight receive line to `point` follows, its roll already done
     /// ([`Self::receive_line`], checked as ever). A wrist roll only: `None` when joints 1-6
-    /// would move more than [`RECEIVE_ROLL_MAX_JOINT_STEP_RAD`], when it is out of the limits
-    /// or when there is nothing to roll; then the receive line rolls on the way.
+    /// would move more than [`RECEIVE_ROLL_MAX_JOINT_STEP_RAD`] or joint 7 more than a quarter
+    /// turn and that, when it is out of the limits or when there is nothing to roll; then the
+    /// receive line rolls on the way.
     ///
     /// Measured, dynamic mode, filter on, the shipped bundle (`marc eval --task bolt-handover
     /// --mode dynamic`): receipt / right placement 97 / 97 → 100 / 100 % on 100 seeds, 98.6 /
@@ -1426,14 +1429,20 @@ impl<'a> Controller<'a> {
         }
         let arm = Side::Right.of(self.filter.arms());
         let q = Side::Right.of(&frame.arm_q);
-        let sol = arm.solve_nearest(&goal, ToolFrame::Fingertips, q).ok().filter(|s| {
-            s.within_limits
-                && s.q
-                    .iter()
-                    .zip(q.iter())
-                    .take(ARM_DOF - 1)
-                    .all(|(a, b)| libm::fabsf(a - b) <= RECEIVE_ROLL_MAX_JOINT_STEP_RAD)
-        })?;
+        let wrist_roll = |to: &[f32; ARM_DOF]| {
+            to.iter().zip(q.iter()).enumerate().all(|(j, (a, b))| {
+                let most = if j + 1 == ARM_DOF {
+                    core::f32::consts::FRAC_PI_2 + RECEIVE_ROLL_MAX_JOINT_STEP_RAD
+                } else {
+                    RECEIVE_ROLL_MAX_JOINT_STEP_RAD
+                };
+                libm::fabsf(a - b) <= most
+            })
+        };
+        let sol = arm
+            .solve_nearest(&goal, ToolFrame::Fingertips, q)
+            .ok()
+            .filter(|s| s.within_limits && wrist_roll(&s.q))?;
         let mut roll = IkLine::joint_move(
             *tip,
             goal,
