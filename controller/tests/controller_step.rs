@@ -712,7 +712,7 @@ fn task_3_receive_does_not_close_short_of_the_bolt() {
 }
 
 /// Task 3: with the right wrist clear of its limits the gripper first rolls where it is (a
-/// wrist roll, as training grants the receipt), then goes straight to the grasp point with
+/// wrist roll, `Controller::receive_roll`), then goes straight to the grasp point with
 /// that rotation: by the time the fingertips have moved 5 mm the gripper has turned to within
 /// 0.05 rad of its rotation at the close (a line that rolls on the way has turned a tenth).
 #[test]
