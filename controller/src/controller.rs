@@ -152,6 +152,14 @@ pub const MAX_RECEIVE_RETRIES: u8 = 2;
 /// Task 3: the right wrist's roll before the receive line (`Controller::receive_roll`) at this
 /// fraction of each joint's speed limit.
 pub const RECEIVE_ROLL_SPEED_FRACTION: f32 = 0.5;
+/// Task 3: in Transport, joint 7 of the right arm turns the receive's wrist roll back
+/// (`Controller::unroll_step`) at this fraction of its speed limit.
+pub const UNROLL_SPEED_FRACTION: f32 = 0.5;
+/// Task 3: the right arm turns its receive's roll back only once its fingertips are this far
+/// from the left fingertips, m: the bolt's far end is 8 cm from the right fingertips (a 10 cm
+/// bolt held 3 cm off its centre) and sweeps round the gripper axis as the wrist turns; 4 cm
+/// more keep it off the left gripper's open fingers.
+pub const UNROLL_CLEARANCE_M: f32 = 0.12;
 /// Task 3: the roll before the receive line is a wrist roll only: joints 1-6 move no more
 /// than this, rad, and joint 7 no more than a quarter turn (the roll the short way) and this.
 /// A roll that needs more (joint 7 at its limit: the nearest solution flips the wrist) swung
@@ -383,6 +391,11 @@ struct ArmState {
     place_retries: u8,
     /// Receive lines started again after one ran out of time short of the grasp point.
     receive_retries: u8,
+    /// Task 3's right arm: joint 7 when the receive began, rad.
+    receive_q7: Option<f32>,
+    /// Task 3's right arm: how much of the receive's wrist roll joint 7 still turns back in
+    /// Transport, rad (signed; [`Controller::unroll_step`]).
+    unroll_left_rad: f32,
 }
 
 impl ArmState {
@@ -395,6 +408,8 @@ impl ArmState {
         pregrasp_q: None,
         place_retries: 0,
         receive_retries: 0,
+        receive_q7: None,
+        unroll_left_rad: 0.0,
     };
 }
 
@@ -854,7 +869,17 @@ impl<'a> Controller<'a> {
                     Phase::Retreat => Some(self.line_to(tip_pose, [tip.x, tip.y, tip.z + RETREAT_HEIGHT_M])),
                     _ => None,
                 };
+                let q7 = side.of(&frame.arm_q)[ARM_DOF - 1];
                 let st = side.of_mut(&mut self.state);
+                if next == Phase::Receive {
+                    st.receive_q7 = Some(q7);
+                }
+                if st.phase == Phase::Receive && next == Phase::Transport {
+                    // Joint 7 goes back where the policy had it (the roll is at most half a
+                    // turn, the receive's roll a quarter turn and 0.2 rad; else none).
+                    let back = st.receive_q7.map_or(0.0, |q0| q0 - q7);
+                    st.unroll_left_rad = if libm::fabsf(back) <= core::f32::consts::PI { back } else { 0.0 };
+                }
                 st.pregrasp_q = pregrasp_q;
                 st.phase = next;
                 st.line = line;
@@ -950,6 +975,12 @@ impl<'a> Controller<'a> {
             let v = side.of(&tips).translation.vector;
             distance(&[v.x, v.y, v.z], &object)
         });
+        // Task 3: the bolt is out of the left gripper, open, and clear of its fingers.
+        let unroll_clear = self.task == TaskId::BoltHandover
+            && self.state[0].phase == Phase::Done
+            && (tips[0].translation.vector - tips[1].translation.vector).norm() > UNROLL_CLEARANCE_M;
+        let unroll_most =
+            UNROLL_SPEED_FRACTION * Side::Right.of(self.filter.arms()).speed_limits()[ARM_DOF - 1] * dt;
         for side in Side::ALL {
             let proposal = side.of_mut(&mut qdot_ref);
             let q_now = side.of(&frame.arm_q);
@@ -960,6 +991,12 @@ impl<'a> Controller<'a> {
             if phase.uses_policy() && !closing {
                 for (v, &inc) in proposal.iter_mut().zip(st.increment.iter()) {
                     *v = inc / decision_period;
+                }
+                if side == Side::Right && phase == Phase::Transport && unroll_clear {
+                    let turn = Self::unroll_step(&mut st.unroll_left_rad, unroll_most);
+                    if let Some(v) = proposal.last_mut() {
+                        *v += turn / dt;
+                    }
                 }
                 // Near a bolt or plate on the table the policy's approach is slowed, its
                 // direction kept (see [`APPROACH_SLOW_DISTANCE_M`]).
@@ -1454,6 +1491,27 @@ impl<'a> Controller<'a> {
         );
         roll.stage = LineStage::ReceiveRoll;
         Some(roll)
+    }
+
+    /// Task 3, the right arm in Transport with the bolt clear of the left gripper: this
+    /// cycle's turn of joint 7, rad, on top of the policy's increment, taken from `left` (what
+    /// is still to turn back of the receive's wrist roll), at most `most`. The receive rolls
+    /// the gripper so that its fingers close across the bolt ([`Self::receive_roll`]);
+    /// training's receipt grant leaves the wrist as the policy brought it, so a policy
+    /// transporting with the wrist rolled sees an arm it never trained with. Turned back, joint
+    /// 7 is where the policy had it when the receive began (plus its own increments since).
+    ///
+    /// Measured, dynamic mode, 1,000 seeds from 1,000,000, filter on (`marc eval --task
+    /// bolt-handover --episodes 1000 --mode dynamic`): the policy of `runs/ho-c` (today's
+    /// training command) receipt / right placement 99.9 / 93.9 → 99.9 / 99.9 %; the bundle
+    /// shipped before it 99.6 / 99.5 → 99.6 / 99.6 %. The same figures and filter-intervention
+    /// counts without the clearance (`UNROLL_CLEARANCE_M` 0): by the time the left gripper
+    /// has opened, the policies have carried the bolt more than that away.
+    fn unroll_step(left: &mut f32, most: f32) -> f32 {
+        // Not `clamp`: it panics where `most` is not a number.
+        let turn = left.max(-most).min(most);
+        *left -= turn;
+        turn
     }
 
     /// Task 3: the IK line that takes the right fingertips to `point` on the bolt held by the

@@ -10,7 +10,9 @@
 //! task 3, left:   Approach → Grasp → Transport (to the hand-over point) → HandOver (hold still
 //!                 until the right arm has closed on the bolt) → Release → Done
 //! task 3, right:  Approach → Receive (IK line to the bolt in the left gripper, close; only
-//!                 while the left arm is in HandOver) → Transport → Place → Release → Done
+//!                 while the left arm is in HandOver) → Transport (once the left gripper is
+//!                 open and clear, joint 7 also turns the receive's roll back) → Place
+//!                 → Release → Done
 //! task 4, each:   Approach (policy to its handle) → Grasp → AwaitLift (until the other arm
 //!                 has grasped too) → Lift (both arms, IK line up) → Done
 //! any phase:      a fault → Hold (latched until the controller is reset)

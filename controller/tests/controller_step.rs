@@ -577,6 +577,21 @@ struct ReceiveRun {
     left_let_go: bool,
     /// The right fingertip frame in each cycle of Receive.
     right_tips: Vec<marc_ik::Pose<f32>>,
+    /// The right arm's joint 7 when Receive began, rad.
+    receive_q7: f32,
+    /// After the receipt (see [`AfterReceipt`]), each cycle: the left arm's phase code, the
+    /// right fingertips to the left ones (m) and the right arm's joint 7 (rad).
+    after: Vec<(u8, f32, f32)>,
+}
+
+/// What [`receive_in_closed_loop`] does after the receipt: `cycles` more cycles, and once the
+/// left arm is Done its joint 1 turns by `left_swing_rad` over 100 cycles (the left gripper
+/// moves away from the bolt, as a policy's transport takes the bolt away from it; the test's
+/// policies keep the right arm still).
+#[derive(Clone, Copy)]
+struct AfterReceipt {
+    cycles: u32,
+    left_swing_rad: f32,
 }
 
 /// Task 3 in closed loop (the joints where the command puts them), from the recorded right
@@ -589,6 +604,7 @@ fn receive_in_closed_loop(
     q_right: [f32; 7],
     bolt: ([f32; 3], [f32; 4]),
     shift: Option<[f32; 3]>,
+    after: Option<AfterReceipt>,
 ) -> ReceiveRun {
     use marc_controller::task::predicates::{RECEIVE_GRASP_OFFSET_M, bolt_axis_point};
     const SHIFT_AFTER_CYCLES: u32 = 10;
@@ -622,7 +638,10 @@ fn receive_in_closed_loop(
         received_at: None,
         left_let_go: false,
         right_tips: Vec::new(),
+        receive_q7: 0.0,
+        after: Vec::new(),
     };
+    let mut swung = 0u32;
     for k in 0..1500u32 {
         let cmd = c.step(&frame);
         assert!(cmd.status.faults.is_empty(), "cycle {k}: {:?}", cmd.status);
@@ -632,6 +651,7 @@ fn receive_in_closed_loop(
             if run.receive_from.is_none() {
                 run.receive_from = Some(k);
                 run.start_distance = grasp_distance(&frame);
+                run.receive_q7 = frame.arm_q[1][6];
             }
             // The line has begun (after its check, a cycle or two) and heads for the bolt.
             if let Some([dx, dy, dz]) = shift
@@ -646,10 +666,26 @@ fn receive_in_closed_loop(
             if cmd.gripper_closed[1] {
                 run.closed_at.push(d);
             }
+        } else if let Some(at) = run.received_at {
+            let Some(a) = after.filter(|a| k < at + a.cycles) else { break };
+            let tips =
+                [0, 1].map(|i| arms[i].forward(&frame.arm_q[i], ToolFrame::Fingertips).translation.vector);
+            run.after.push((cmd.status.phases[0], (tips[0] - tips[1]).norm(), frame.arm_q[1][6]));
+            if cmd.status.phases[0] == Phase::Done.code() && swung < 100 {
+                swung += 1;
+                frame.arm_q = cmd.arm_q_target;
+                frame.arm_q[0][0] += 0.01 * a.left_swing_rad;
+                frame.arm_qdot = cmd.arm_qdot;
+                frame.sequence += 1;
+                frame.timestamp_us += 10_000;
+                continue;
+            }
         } else if run.receive_from.is_some() {
             assert_eq!(right, Phase::Transport.code(), "cycle {k}: {:?}", cmd.status);
             run.received_at = Some(k);
-            break;
+            if after.is_none() {
+                break;
+            }
         }
         frame.arm_q = cmd.arm_q_target;
         frame.arm_qdot = cmd.arm_qdot;
@@ -675,7 +711,7 @@ const HANDOVER_BOLT: ([f32; 3], [f32; 4]) =
 /// straight to the grasp point and close there.
 #[test]
 fn task_3_receive_takes_the_line_it_can_follow() {
-    let run = receive_in_closed_loop(HANDOVER_Q_LEFT, HANDOVER_Q_RIGHT, HANDOVER_BOLT, None);
+    let run = receive_in_closed_loop(HANDOVER_Q_LEFT, HANDOVER_Q_RIGHT, HANDOVER_BOLT, None, None);
     let from = run.receive_from.expect("the right arm began its receive");
     let at = run.received_at.unwrap_or_else(|| panic!("no receipt (Receive from cycle {from})"));
     assert!(
@@ -698,8 +734,13 @@ fn task_3_receive_takes_the_line_it_can_follow() {
 #[test]
 fn task_3_receive_does_not_close_short_of_the_bolt() {
     use marc_controller::controller::RECEIVE_CONFIRM_M;
-    let run =
-        receive_in_closed_loop(HANDOVER_Q_LEFT, HANDOVER_Q_RIGHT, HANDOVER_BOLT, Some([0.0, 0.0, 0.04]));
+    let run = receive_in_closed_loop(
+        HANDOVER_Q_LEFT,
+        HANDOVER_Q_RIGHT,
+        HANDOVER_BOLT,
+        Some([0.0, 0.0, 0.04]),
+        None,
+    );
     let from = run.receive_from.expect("the right arm began its receive");
     run.received_at.unwrap_or_else(|| panic!("no receipt (Receive from cycle {from})"));
     let closed = run.closed_at.iter().fold(0.0f32, |m, &d| m.max(d));
@@ -719,7 +760,7 @@ fn task_3_receive_does_not_close_short_of_the_bolt() {
 fn task_3_receive_rolls_the_wrist_before_the_line() {
     let mut q_right = HANDOVER_Q_RIGHT;
     q_right[6] = -2.2;
-    let run = receive_in_closed_loop(HANDOVER_Q_LEFT, q_right, HANDOVER_BOLT, None);
+    let run = receive_in_closed_loop(HANDOVER_Q_LEFT, q_right, HANDOVER_BOLT, None, None);
     let from = run.receive_from.expect("the right arm began its receive");
     run.received_at.unwrap_or_else(|| panic!("no receipt (Receive from cycle {from})"));
     let closed = run.closed_at.iter().fold(0.0f32, |m, &d| m.max(d));
@@ -735,4 +776,48 @@ fn task_3_receive_rolls_the_wrist_before_the_line() {
     let left = marc_ik::path::turn_angle(moved, &last);
     assert!(left < 0.05, "{left:.3} rad of the {turn:.3} rad turn left when the fingertips moved 5 mm");
     println!("turned {turn:.3} rad, {left:.4} rad left at 5 mm, closed within {closed:.4} m");
+}
+
+/// Task 3: after the receipt the right wrist turns the receive's roll back (joint 7 where it
+/// was when the receive began, as training's receipt grant leaves it), but only once the left
+/// gripper is open and its fingertips are clear of the bolt (`UNROLL_CLEARANCE_M`): while the
+/// left gripper stays beside the bolt, joint 7 keeps the roll; once it has swung away, joint 7
+/// turns back.
+#[test]
+fn task_3_transport_turns_the_receive_roll_back_once_the_bolt_is_clear() {
+    use marc_controller::controller::UNROLL_CLEARANCE_M;
+    let mut q_right = HANDOVER_Q_RIGHT;
+    q_right[6] = -2.2;
+    let after = AfterReceipt { cycles: 600, left_swing_rad: 0.8 };
+    let run = receive_in_closed_loop(HANDOVER_Q_LEFT, q_right, HANDOVER_BOLT, None, Some(after));
+    let from = run.receive_from.expect("the right arm began its receive");
+    run.received_at.unwrap_or_else(|| panic!("no receipt (Receive from cycle {from})"));
+    let (_, _, q7_received) = *run.after.first().expect("cycles after the receipt");
+    assert!(
+        (q7_received - run.receive_q7).abs() > 0.3,
+        "the receive rolled joint 7 only from {:.3} to {q7_received:.3} rad",
+        run.receive_q7
+    );
+    let done = Phase::Done.code();
+    let near: Vec<_> =
+        run.after.iter().filter(|(left, d, _)| *left != done || *d <= UNROLL_CLEARANCE_M).collect();
+    assert!(near.len() > 10, "the left gripper was near the bolt for {} cycles only", near.len());
+    for (left, d, q7) in &near {
+        assert!(
+            (q7 - q7_received).abs() < 1e-3,
+            "joint 7 turned to {q7:.4} rad from {q7_received:.4} with the left arm in phase {left}, {d:.3} m away"
+        );
+    }
+    let (left, d, q7_end) = *run.after.last().expect("cycles");
+    assert!(left == done && d > UNROLL_CLEARANCE_M, "the left arm in phase {left}, {d:.3} m away at the end");
+    assert!(
+        (q7_end - run.receive_q7).abs() < 1e-3,
+        "joint 7 ended at {q7_end:.4} rad, not back at {:.4}",
+        run.receive_q7
+    );
+    println!(
+        "joint 7 {:.3} -> {q7_received:.3} (receipt) -> {q7_end:.4} rad; {} cycles held near the left gripper",
+        run.receive_q7,
+        near.len()
+    );
 }
