@@ -128,7 +128,7 @@ fn bolt_handover_bundle_kinematic_with_the_filter() {
     let t = evaluate(TaskId::BoltHandover, Fidelity::Kinematic, 20);
     // Measured on these 20 seeds: pick-up 100 / 95 %, placement 95 / 95 % (the README: 90.1 %
     // receipt over 1,000 kinematic seeds; the failures are receipts that never start, the
-    // filter holding the right gripper off the left one). The bundle shipped before it:
+    // right arm rocking 11-13 cm from the bolt's centre). The bundle shipped before it:
     // 100 / 100 %.
     assert!(t.picked[0] >= 19 && t.picked[1] >= 18, "{t:?}");
     assert!(t.placed[0] >= 18 && t.placed[1] >= 18, "{t:?}");

@@ -1500,11 +1500,13 @@ impl<'a> Controller<'a> {
     /// training's receipt grant leaves the wrist as the policy brought it, so a policy
     /// transporting with the wrist rolled sees an arm it never trained with. Turned back, joint
     /// 7 is where the policy had it when the receive began (plus its own increments since).
+    /// Open loop: a turn that the safety filter cuts short is not made up later.
     ///
     /// Measured, dynamic mode, 1,000 seeds from 1,000,000, filter on (`marc eval --task
-    /// bolt-handover --episodes 1000 --mode dynamic`): the policy of `runs/ho-c` (today's
-    /// training command) receipt / right placement 99.9 / 93.9 → 99.9 / 99.9 %; the bundle
-    /// shipped before it 99.6 / 99.5 → 99.6 / 99.6 %. The same figures and filter-intervention
+    /// bolt-handover --episodes 1000 --mode dynamic`): the policy of `runs/ho-c` (what the
+    /// training command gives since commit 56766c4, shipped since this change) receipt / right
+    /// placement 99.9 / 93.9 → 99.9 / 99.9 %; the bundle shipped before it (trained at
+    /// 682b16a) 99.6 / 99.5 → 99.6 / 99.6 %. The same figures and filter-intervention
     /// counts without the clearance (`UNROLL_CLEARANCE_M` 0): by the time the left gripper
     /// has opened, the policies have carried the bolt more than that away.
     fn unroll_step(left: &mut f32, most: f32) -> f32 {
