@@ -643,6 +643,8 @@ fn receive_in_closed_loop(
     };
     let mut swung = 0u32;
     for k in 0..1500u32 {
+        // The left arm's joint 1 this cycle, on top of its command, rad.
+        let mut swing = 0.0;
         let cmd = c.step(&frame);
         assert!(cmd.status.faults.is_empty(), "cycle {k}: {:?}", cmd.status);
         let right = cmd.status.phases[1];
@@ -673,12 +675,7 @@ fn receive_in_closed_loop(
             run.after.push((cmd.status.phases[0], (tips[0] - tips[1]).norm(), frame.arm_q[1][6]));
             if cmd.status.phases[0] == Phase::Done.code() && swung < 100 {
                 swung += 1;
-                frame.arm_q = cmd.arm_q_target;
-                frame.arm_q[0][0] += 0.01 * a.left_swing_rad;
-                frame.arm_qdot = cmd.arm_qdot;
-                frame.sequence += 1;
-                frame.timestamp_us += 10_000;
-                continue;
+                swing = 0.01 * a.left_swing_rad;
             }
         } else if run.receive_from.is_some() {
             assert_eq!(right, Phase::Transport.code(), "cycle {k}: {:?}", cmd.status);
@@ -688,6 +685,7 @@ fn receive_in_closed_loop(
             }
         }
         frame.arm_q = cmd.arm_q_target;
+        frame.arm_q[0][0] += swing;
         frame.arm_qdot = cmd.arm_qdot;
         frame.sequence += 1;
         frame.timestamp_us += 10_000;
