@@ -1507,8 +1507,8 @@ impl<'a> Controller<'a> {
     /// training command gives since commit 56766c4, shipped since this change) receipt / right
     /// placement 99.9 / 93.9 → 99.9 / 99.9 %; the bundle shipped before it (trained at
     /// 682b16a) 99.6 / 99.5 → 99.6 / 99.6 %. The same figures and filter-intervention
-    /// counts without the clearance (`UNROLL_CLEARANCE_M` 0): by the time the left gripper
-    /// has opened, the policies have carried the bolt more than that away.
+    /// counts without the clearance (`UNROLL_CLEARANCE_M` 0): in those runs it never held a
+    /// turn back (it is there for a policy that lingers by the open left gripper; tested).
     fn unroll_step(left: &mut f32, most: f32) -> f32 {
         // Not `clamp`: it panics where `most` is not a number.
         let turn = left.max(-most).min(most);
