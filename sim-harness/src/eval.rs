@@ -7,6 +7,7 @@
 use std::time::Instant;
 
 use marc_controller::frames::{FRAME_OBSTACLES, ObstacleBox, WirePose};
+use marc_controller::selftest::{FNV64_START, fnv1a64, hash_command};
 use marc_controller::task::TaskId;
 use marc_controller::task::observation::quaternion_of;
 use marc_controller::{CommandFrame, Controller, Faults, SensorFrame};
@@ -18,7 +19,7 @@ use crate::scene::FixedRole;
 use crate::world::{CONTROL_DT_S, Command, World};
 
 /// What the controller did over an episode.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ControllerStats {
     /// Control cycles run.
     pub cycles: u64,
@@ -32,6 +33,23 @@ pub struct ControllerStats {
     pub faulted_cycles: u64,
     /// Wall time of each `Controller::step`, ns (on this machine, in this process).
     pub cycle_ns: Vec<u64>,
+    /// FNV-1a 64 over every bit of every command ([`hash_command`]), episode after episode
+    /// (merged in order): equal hashes mean the same command stream, bit for bit.
+    pub command_hash: u64,
+}
+
+impl Default for ControllerStats {
+    fn default() -> Self {
+        Self {
+            cycles: 0,
+            ik_failures: 0,
+            filter_interventions: 0,
+            filter_fallbacks: 0,
+            faulted_cycles: 0,
+            cycle_ns: Vec::new(),
+            command_hash: FNV64_START,
+        }
+    }
 }
 
 impl ControllerStats {
@@ -43,6 +61,7 @@ impl ControllerStats {
         self.filter_fallbacks += other.filter_fallbacks;
         self.faulted_cycles += other.faulted_cycles;
         self.cycle_ns.extend_from_slice(&other.cycle_ns);
+        self.command_hash = fnv1a64(self.command_hash, &other.command_hash.to_le_bytes());
     }
 }
 
@@ -154,6 +173,7 @@ pub fn run_episode_observed(
         let t0 = Instant::now();
         let command = controller.step(&frame);
         stats.cycle_ns.push(t0.elapsed().as_nanos() as u64);
+        stats.command_hash = hash_command(stats.command_hash, &command);
         let s = &command.status;
         stats.cycles += 1;
         stats.ik_failures += u64::from(s.faults.contains(Faults::IK_FAILED));

@@ -240,6 +240,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             "ik_failure_cycles": totals.ik_failures, "filter_interventions": totals.filter_interventions, "filter_fallbacks": totals.filter_fallbacks,
             "cycle_us": {"mean": mean_us, "p99": percentile(&ns, 0.99), "max": percentile(&ns, 1.0)},
             "wall_s": started.elapsed().as_secs_f64(), "bundle": path.display().to_string(),
+            "command_hash": format!("{:016x}", totals.command_hash),
         });
         println!(
             "| {task} | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} / {:.0} | {:.2} | {:.2} | {} | {} / {} | {:.1} / {:.1} / {:.1} |",
