@@ -4,7 +4,7 @@
 use marc_controller::Controller;
 use marc_controller::task::TaskId;
 use marc_sim::env::TaskEnv;
-use marc_sim::eval::run_episode;
+use marc_sim::eval::{ControllerStats, run_episode};
 use marc_sim::world::Fidelity;
 
 fn bundle(task: TaskId) -> Option<Vec<u8>> {
@@ -23,6 +23,9 @@ struct Tally {
     success: [u32; 2],
     self_collisions: u32,
     fallbacks: u64,
+    /// Every command of every episode, bit for bit (`ControllerStats::command_hash`, merged in
+    /// seed order).
+    command_hash: u64,
 }
 
 fn evaluate(task: TaskId, fidelity: Fidelity, episodes: u64) -> Tally {
@@ -30,6 +33,7 @@ fn evaluate(task: TaskId, fidelity: Fidelity, episodes: u64) -> Tally {
     let mut controller = Controller::from_bytes(&bytes).expect("accepted");
     let mut env = TaskEnv::shipped(task, fidelity).expect("env");
     let mut t = Tally::default();
+    let mut stream = ControllerStats::default();
     for k in 0..episodes {
         env.reset(1_000_000 + k);
         let (o, s) = run_episode(env.world_mut(), &mut controller, 10.0);
@@ -40,13 +44,33 @@ fn evaluate(task: TaskId, fidelity: Fidelity, episodes: u64) -> Tally {
         }
         t.self_collisions += o.self_collisions;
         t.fallbacks += s.filter_fallbacks;
+        stream.merge(&s);
     }
+    t.command_hash = stream.command_hash;
     t
+}
+
+// `marc eval --episodes 30 --mode dynamic` and `--episodes 20 --mode kinematic` (the same seeds
+// and time limit) print these as `command_hash` in their JSON rows.
+const GOLDEN_BOLT_PICK_PLACE_DYNAMIC: u64 = 0xb6bb_d040_4a34_8069;
+const GOLDEN_BOLT_PICK_PLACE_KINEMATIC: u64 = 0x525f_4a74_1960_33a0;
+const GOLDEN_BEAM_PLATE_DYNAMIC: u64 = 0xd968_9b53_9682_edf0;
+const GOLDEN_BEAM_PLATE_KINEMATIC: u64 = 0x52b2_5bec_8cac_a587;
+const GOLDEN_BOX_TRANSPORT_DYNAMIC: u64 = 0x672a_5fc5_4f78_63dd;
+const GOLDEN_BOX_TRANSPORT_KINEMATIC: u64 = 0x8c19_4a37_314f_cce5;
+const GOLDEN_BOLT_HANDOVER_DYNAMIC: u64 = 0x1d48_5d0e_fc55_4a35;
+const GOLDEN_BOLT_HANDOVER_KINEMATIC: u64 = 0xef6a_c880_fdf6_26e4;
+/// The command stream of these seeds, bit for bit: pinned before the controller was split by
+/// task (issue 19), so a refactor that changes any command bit fails here. A change of
+/// behaviour that is meant updates the constant and says why.
+fn assert_stream(t: &Tally, golden: u64) {
+    assert_eq!(t.command_hash, golden, "command stream hash {:#018x}, pinned {golden:#018x}", t.command_hash);
 }
 
 #[test]
 fn bolt_pick_place_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BoltPickPlace, Fidelity::Dynamic, 30);
+    assert_stream(&t, GOLDEN_BOLT_PICK_PLACE_DYNAMIC);
     // Measured on these 30 seeds: pick-up 97 / 100 %, placement 97 / 100 % (29/30, 30/30,
     // 29/30, 30/30; the right 29/30 before a bolt with no followable place line went to
     // above its target in joint space), no self-collision, no fallback.
@@ -59,6 +83,7 @@ fn bolt_pick_place_bundle_dynamic_with_the_filter() {
 #[test]
 fn bolt_pick_place_bundle_kinematic_with_the_filter() {
     let t = evaluate(TaskId::BoltPickPlace, Fidelity::Kinematic, 20);
+    assert_stream(&t, GOLDEN_BOLT_PICK_PLACE_KINEMATIC);
     // Measured on these 20 seeds: pick-up 100 / 100 %, placement 60 / 75 % (the kinematic
     // mode's instant speed changes suit this policy worse than the servo; see the README).
     assert!(t.picked[0] >= 19 && t.picked[1] >= 19, "{t:?}");
@@ -70,6 +95,7 @@ fn bolt_pick_place_bundle_kinematic_with_the_filter() {
 #[test]
 fn beam_plate_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BeamPlate, Fidelity::Dynamic, 30);
+    assert_stream(&t, GOLDEN_BEAM_PLATE_DYNAMIC);
     // Measured on these 30 seeds: pick-up 100 / 100 %, placement 100 / 100 % (29 / 27 placed
     // before the bolt went to above its hole first from a singular wrist, 30 / 29 before the
     // approach slowed near the bolt), no self-collision, no fallback.
@@ -82,6 +108,7 @@ fn beam_plate_bundle_dynamic_with_the_filter() {
 #[test]
 fn beam_plate_bundle_kinematic_with_the_filter() {
     let t = evaluate(TaskId::BeamPlate, Fidelity::Kinematic, 20);
+    assert_stream(&t, GOLDEN_BEAM_PLATE_KINEMATIC);
     // Measured on these 20 seeds: pick-up 100 / 100 %, placement 100 / 100 %.
     assert!(t.picked[0] >= 19 && t.picked[1] >= 19, "{t:?}");
     assert!(t.placed[0] >= 19 && t.placed[1] >= 19, "{t:?}");
@@ -92,6 +119,7 @@ fn beam_plate_bundle_kinematic_with_the_filter() {
 #[test]
 fn box_transport_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BoxTransport, Fidelity::Dynamic, 30);
+    assert_stream(&t, GOLDEN_BOX_TRANSPORT_DYNAMIC);
     // Measured on these 30 seeds: success 100 / 100 % (30/30; 26/30 before the base closed in
     // on handles out of reach, `Controller::box_closing`), no self-collision, no fallback.
     assert!(t.success[0] >= 29 && t.success[1] >= 29, "{t:?}");
@@ -102,6 +130,7 @@ fn box_transport_bundle_dynamic_with_the_filter() {
 #[test]
 fn box_transport_bundle_kinematic_with_the_filter() {
     let t = evaluate(TaskId::BoxTransport, Fidelity::Kinematic, 20);
+    assert_stream(&t, GOLDEN_BOX_TRANSPORT_KINEMATIC);
     // Measured on these 20 seeds: success 100 / 100 %.
     assert!(t.success[0] >= 19 && t.success[1] >= 19, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
@@ -111,6 +140,7 @@ fn box_transport_bundle_kinematic_with_the_filter() {
 #[test]
 fn bolt_handover_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BoltHandover, Fidelity::Dynamic, 30);
+    assert_stream(&t, GOLDEN_BOLT_HANDOVER_DYNAMIC);
     // Measured on these 30 seeds: pick-up 100 / 100 % (the left's pick, the right's receipt),
     // placement 100 / 100 % (the hand-over, the bolt installed), no self-collision, no
     // fallback (the policy of `runs/ho-c`, shipped since the eleventh session; before the
@@ -126,6 +156,7 @@ fn bolt_handover_bundle_dynamic_with_the_filter() {
 #[test]
 fn bolt_handover_bundle_kinematic_with_the_filter() {
     let t = evaluate(TaskId::BoltHandover, Fidelity::Kinematic, 20);
+    assert_stream(&t, GOLDEN_BOLT_HANDOVER_KINEMATIC);
     // Measured on these 20 seeds: pick-up 100 / 95 %, placement 95 / 95 % (the README: 90.1 %
     // receipt over 1,000 kinematic seeds; the failures are receipts that never start, the
     // right arm rocking 11-13 cm from the bolt's centre). The bundle shipped before it:
