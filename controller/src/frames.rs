@@ -87,7 +87,7 @@ impl Faults {
     pub const STALE_TIMESTAMP: Faults = Faults(1 << 3);
     /// The timestamp advanced by more than three control periods (missed frames).
     pub const TIMESTAMP_JUMP: Faults = Faults(1 << 4);
-    /// An object moved faster than [`crate::controller::MAX_OBJECT_SPEED_M_S`] since the last
+    /// An object moved faster than [`crate::gate::MAX_OBJECT_SPEED_M_S`] since the last
     /// frame (a perception glitch).
     pub const OBJECT_JUMP: Faults = Faults(1 << 5);
     /// An obstacle with a negative size, or `obstacle_count` above [`FRAME_OBSTACLES`].

@@ -3,17 +3,25 @@
 //! `#![no_std]`, no allocation, no clock, no global state: [`Controller::step`] is the control
 //! cycle of `../shared/DESIGN.md`, one bounded, deterministic cycle per sensor frame.
 //!
-//! - [`base`]: the wheeled base: wheel command ⇄ base twist for the safety filter;
-//! - [`bundle`]: the policy bundle (format, checks with located errors, writer);
+//! The cycle, in the order it runs:
+//! - [`controller`]: [`Controller`] and its `step`, the pipeline of the stages below;
+//! - [`gate`]: the frame gate: a [`SensorFrame`] in, a checked frame or the fault bits out;
+//! - [`cycle`]: the cycle view: forward kinematics once, each arm's grasp point and target;
+//! - [`task`]: the four tasks, one module each (their spec as data, their state and scripted
+//!   stages behind one dispatch), the observation layout and the hand-over predicates
+//!   (shared with the training harness);
+//! - [`phase`]: the per-arm phase machine (policy ⇄ analytic IK) and each arm's state;
+//! - [`stages`]: phase advance, policy decisions, proposals, the safety stage, the command;
+//! - [`motion`]: task-independent motion primitives: IK lines, joint-space moves, line checks,
+//!   grasp and place lines.
+//!
+//! What the cycle is built on:
 //! - [`frames`]: the sensor and command frames, fault bits, wire sizes;
-//! - [`controller`]: [`Controller`]: validation → observations → policies or IK → safety
-//!   filter → command;
-//! - [`task`]: the four tasks, their agents, the observation layout and the hand-over
-//!   predicates (shared with the training harness);
-//! - [`phase`]: the per-arm phase machine (policy ⇄ analytic IK);
+//! - [`bundle`]: the policy bundle (format, checks with located errors, writer);
 //! - [`policy`]: fixed-size MLPs over in-place weights, normalisation, action decoding;
 //! - [`safety`]: the QP safety filter: proximity geometry, the collision model, the
 //!   Goldfarb-Idnani solver and [`safety::SafetyFilter`];
+//! - [`base`]: the wheeled base: wheel command ⇄ base twist for the safety filter;
 //! - [`selftest`]: the scripted stream behind the golden determinism hash (host and firmware);
 //! - [`RobotArms`]: the shipped arms, built from the `const` specs of [`marc_ik`].
 #![no_std]
@@ -27,11 +35,15 @@
 pub mod base;
 pub mod bundle;
 pub mod controller;
+pub mod cycle;
 pub mod frames;
+pub mod gate;
+pub mod motion;
 pub mod phase;
 pub mod policy;
 pub mod safety;
 pub mod selftest;
+pub mod stages;
 pub mod task;
 
 pub use controller::{Controller, ControllerError};

@@ -18,10 +18,12 @@
 //! any phase:      a fault → Hold (latched until the controller is reset)
 //! ```
 //!
-//! [`next_phase`] is a pure function of the current phase and this cycle's [`PhaseEvents`]:
-//! every transition is unit-tested below.
+//! [`next_phase`] is a pure function of the arm's [`PhaseRules`] (its task's data), the current
+//! phase and this cycle's [`PhaseEvents`]: every transition is unit-tested below.
 
-use crate::task::TaskId;
+use crate::motion::IkLine;
+use crate::task::spec::PhaseRules;
+use marc_ik::ARM_DOF;
 
 /// Which arm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -174,20 +176,18 @@ pub struct PhaseEvents {
     pub fault: bool,
 }
 
-/// The phase after this cycle.
-pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> Phase {
+/// The phase after this cycle, for an arm with the task's `rules`.
+pub fn next_phase(rules: &PhaseRules, phase: Phase, ev: &PhaseEvents) -> Phase {
     if phase == Phase::Hold || ev.fault {
         return Phase::Hold;
     }
-    let handover = task == TaskId::BoltHandover;
-    let boxes = task == TaskId::BoxTransport;
     match phase {
         Phase::Approach => {
             if !ev.ready_for_ik {
                 Phase::Approach
-            } else if handover && side == Side::Right {
-                // Take the bolt while the left arm carries or offers it (training grants the
-                // receipt wherever the left gripper holds the bolt).
+            } else if rules.receives_from_partner {
+                // Take the object while the other arm carries or offers it (training grants
+                // the receipt wherever the other gripper holds it).
                 if matches!(ev.partner, Phase::Transport | Phase::HandOver) {
                     Phase::Receive
                 } else {
@@ -200,7 +200,7 @@ pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> P
         Phase::Grasp => {
             if !(ev.line_done && ev.gripper_done) {
                 Phase::Grasp
-            } else if boxes {
+            } else if rules.lifts_with_partner {
                 Phase::AwaitLift
             } else {
                 Phase::Transport
@@ -214,17 +214,15 @@ pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> P
             }
         }
         Phase::Transport => {
-            if handover && side == Side::Left {
-                // Offer the bolt at the hand-over point, or hold still where it is as soon as
-                // the right arm comes for it.
+            if rules.offers_to_partner {
+                // Offer the object at the hand-over point, or hold still where it is as soon
+                // as the other arm comes for it.
                 if ev.near_target || ev.partner == Phase::Receive {
                     Phase::HandOver
                 } else {
                     Phase::Transport
                 }
-            } else if ev.near_target
-                && !(task == TaskId::BeamPlate && side == Side::Right && ev.partner != Phase::Done)
-            {
+            } else if ev.near_target && !(rules.places_after_partner && ev.partner != Phase::Done) {
                 // Task 2's bolt goes into the plate's hole: it waits for the plate to lie on
                 // the beam and the left arm to be out of the way (training grants the bolt's
                 // placement only after the plate's, measured: bolts placed first, plates then
@@ -235,7 +233,7 @@ pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> P
             }
         }
         Phase::HandOver => {
-            // The right arm holds the bolt once it is past Receive.
+            // The other arm holds the object once it is past Receive.
             if matches!(ev.partner, Phase::Transport | Phase::Place | Phase::Release | Phase::Done) {
                 Phase::Release
             } else {
@@ -252,7 +250,7 @@ pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> P
         Phase::Release => {
             if !ev.gripper_done {
                 Phase::Release
-            } else if task == TaskId::BeamPlate && side == Side::Left {
+            } else if rules.retreats_after_release {
                 Phase::Retreat
             } else {
                 Phase::Done
@@ -284,6 +282,80 @@ pub fn next_phase(task: TaskId, side: Side, phase: Phase, ev: &PhaseEvents) -> P
     }
 }
 
+/// One arm's state in the cycle, the same for every task (a task keeps its own beside it).
+#[derive(Clone, Copy, Debug)]
+pub struct ArmState {
+    /// What the arm is doing.
+    pub phase: Phase,
+    /// The IK line it follows (IK phases, and task stages that move it).
+    pub line: Option<IkLine>,
+    /// Cycles since the gripper command last changed.
+    pub gripper_cycles: u32,
+    /// The gripper command.
+    pub gripper_closed: bool,
+    /// Joint increment decided by the policy for this decision step, rad.
+    pub increment: [f32; ARM_DOF],
+}
+
+impl ArmState {
+    /// At the start of the task.
+    pub const START: ArmState = ArmState {
+        phase: Phase::Approach,
+        line: None,
+        gripper_cycles: 0,
+        gripper_closed: false,
+        increment: [0.0; ARM_DOF],
+    };
+
+    /// Arm `side`'s events this cycle: `ready_for_ik` as the task decided, the target within
+    /// `handover_distance_m` (m), its line finished within `place_tolerance_m` (m), its
+    /// gripper done after `grasp_cycles`, the other arm's phase `partner`.
+    pub fn events(
+        &self,
+        ready_for_ik: bool,
+        near_target: bool,
+        arm_qdot: &[f32; ARM_DOF],
+        tip: &nalgebra::Vector3<f32>,
+        params: &crate::bundle::PhaseParams,
+        partner: Phase,
+    ) -> PhaseEvents {
+        PhaseEvents {
+            ready_for_ik,
+            near_target,
+            line_done: self.line.is_some_and(|l| l.finished(tip, arm_qdot, params.place_tolerance_m)),
+            // The gripper has been where the phase wants it (closed on the object in Grasp
+            // and Receive, open in Release) for the grasp time: an open gripper that the
+            // phase has not closed yet is not done, however long it has been open.
+            gripper_done: self.gripper_cycles >= params.grasp_cycles as u32
+                && self.gripper_closed == gripper_closed(self.phase, true),
+            partner,
+            fault: false,
+        }
+    }
+
+    /// The gripper command after this cycle's phase and line: closed or open as the phase
+    /// wants it (kept in Hold), the cycle count restarted when it changes.
+    pub fn update_gripper(
+        &mut self,
+        tip: &nalgebra::Vector3<f32>,
+        arm_qdot: &[f32; ARM_DOF],
+        tolerance_m: f32,
+    ) {
+        let line_done = self.line.is_some_and(|l| l.finished(tip, arm_qdot, tolerance_m));
+        let closed = if self.phase == Phase::Hold {
+            self.gripper_closed
+        } else {
+            gripper_closed(self.phase, line_done)
+        };
+        if closed != self.gripper_closed {
+            self.gripper_closed = closed;
+            self.gripper_cycles = 0;
+        } else {
+            self.gripper_cycles = self.gripper_cycles.saturating_add(1);
+        }
+    }
+}
+
 /// The gripper command of a phase: closed (true) or open.
 pub const fn gripper_closed(phase: Phase, line_done: bool) -> bool {
     match phase {
@@ -299,6 +371,7 @@ pub const fn gripper_closed(phase: Phase, line_done: bool) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::task::TaskId;
 
     const ALL: [Phase; 12] = [
         Phase::Approach,
@@ -329,7 +402,7 @@ mod tests {
     fn step(task: TaskId, side: Side, phase: Phase, edit: impl Fn(&mut PhaseEvents)) -> Phase {
         let mut ev = quiet();
         edit(&mut ev);
-        next_phase(task, side, phase, &ev)
+        next_phase(&task.spec().arm(side).rules, phase, &ev)
     }
 
     #[test]

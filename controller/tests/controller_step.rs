@@ -527,7 +527,7 @@ fn task_1_bolt_with_no_followable_line_goes_above_its_target_first() {
 /// as fast as its policy asks.
 #[test]
 fn task_2_approach_slows_near_the_bolt() {
-    use marc_controller::controller::{APPROACH_SLOW_DISTANCE_M, APPROACH_SLOW_SPEED_RAD_S};
+    use marc_controller::motion::grasp::{APPROACH_SLOW_DISTANCE_M, APPROACH_SLOW_SPEED_RAD_S};
     let mut fixture = OwnedBundle::seeded(TaskId::BeamPlate, 0x601D_0003);
     // Actions up to each joint's speed limit over the decision period, the output layer's
     // biases (its last parameters) large: the policy asks for nearly full speed everywhere.
@@ -731,7 +731,7 @@ fn task_3_receive_takes_the_line_it_can_follow() {
 /// would let go): it starts again, and the gripper closes on the bolt where it is.
 #[test]
 fn task_3_receive_does_not_close_short_of_the_bolt() {
-    use marc_controller::controller::RECEIVE_CONFIRM_M;
+    use marc_controller::task::bolt_handover::RECEIVE_CONFIRM_M;
     let run = receive_in_closed_loop(
         HANDOVER_Q_LEFT,
         HANDOVER_Q_RIGHT,
@@ -783,7 +783,7 @@ fn task_3_receive_rolls_the_wrist_before_the_line() {
 /// turns back.
 #[test]
 fn task_3_transport_turns_the_receive_roll_back_once_the_bolt_is_clear() {
-    use marc_controller::controller::UNROLL_CLEARANCE_M;
+    use marc_controller::task::bolt_handover::UNROLL_CLEARANCE_M;
     let mut q_right = HANDOVER_Q_RIGHT;
     q_right[6] = -2.2;
     let after = AfterReceipt { cycles: 600, left_swing_rad: 0.8 };

@@ -203,7 +203,7 @@ fn random_rotation(rng: &mut Rng) -> Rotation3<f32> {
 
 #[test]
 fn receive_rotation_rolls_the_fingers_across_the_bolt_about_the_gripper_axis() {
-    use marc_controller::controller::receive_rotation;
+    use marc_controller::task::bolt_handover::receive_rotation;
     let mut rng = Rng::new(31);
     let mut rolled = 0;
     for _ in 0..500 {

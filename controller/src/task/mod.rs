@@ -1,14 +1,24 @@
-//! The four tasks of the paper, their agents, and the network sizes compiled into the
-//! controller.
+//! The four tasks of the paper: their facts as data ([`spec`]), their behaviour in the cycle
+//! (one module each, behind [`TaskState`]), and what they share with the training harness
+//! (the observation layout, the hand-over predicates, the network sizes).
 //!
 //! One source of truth for the harness and the firmware: the harness trains with these
 //! definitions, the bundle names a [`TaskId`], and the controller checks that the bundle's
-//! agents are the ones the task needs.
+//! agents are the ones the task needs. Adding a task: docs/adding-a-task.md.
 
 use serde::{Deserialize, Serialize};
 
+pub mod beam_plate;
+pub mod bolt_handover;
+pub mod bolt_pick_place;
+pub mod box_transport;
+pub mod hooks;
 pub mod observation;
 pub mod predicates;
+pub mod spec;
+
+use hooks::TaskHooks;
+use spec::TaskSpec;
 
 /// Observation vector length of every agent, every task (entries a task does not use are
 /// zero): the compiled input width of every policy.
@@ -48,14 +58,19 @@ impl TaskId {
     pub const ALL: [TaskId; 4] =
         [TaskId::BoltPickPlace, TaskId::BeamPlate, TaskId::BoltHandover, TaskId::BoxTransport];
 
+    /// The task's facts: the one place that maps a task to its module.
+    pub const fn spec(self) -> &'static TaskSpec {
+        match self {
+            TaskId::BoltPickPlace => &bolt_pick_place::SPEC,
+            TaskId::BeamPlate => &beam_plate::SPEC,
+            TaskId::BoltHandover => &bolt_handover::SPEC,
+            TaskId::BoxTransport => &box_transport::SPEC,
+        }
+    }
+
     /// The CLI name (`bolt-pick-place`, ...).
     pub const fn name(self) -> &'static str {
-        match self {
-            TaskId::BoltPickPlace => "bolt-pick-place",
-            TaskId::BeamPlate => "beam-plate",
-            TaskId::BoltHandover => "bolt-handover",
-            TaskId::BoxTransport => "box-transport",
-        }
+        self.spec().name
     }
 
     /// The task with this CLI name.
@@ -65,21 +80,58 @@ impl TaskId {
 
     /// The agents of the task, in bundle order.
     pub const fn agents(self) -> &'static [AgentRole] {
-        match self {
-            TaskId::BoltPickPlace | TaskId::BeamPlate | TaskId::BoltHandover => {
-                &[AgentRole::LeftArm, AgentRole::RightArm]
-            }
-            TaskId::BoxTransport => &[AgentRole::Wheels, AgentRole::LeftArm, AgentRole::RightArm],
-        }
+        self.spec().agents
     }
 
     /// Decision steps per episode (paper section 4; one step is 0.1 s).
     pub const fn episode_steps(self) -> u32 {
+        self.spec().episode_steps
+    }
+}
+
+/// Each task's own state in the controller: the dispatch from the cycle to the task's module
+/// (smoltcp's `enum Socket`): [`TaskState::hooks_mut`] and [`TaskState::hooks`] are the
+/// `match` over it.
+#[derive(Clone, Copy, Debug)]
+pub enum TaskState {
+    /// Task 1.
+    BoltPickPlace(bolt_pick_place::State),
+    /// Task 2.
+    BeamPlate(beam_plate::State),
+    /// Task 3.
+    BoltHandover(bolt_handover::State),
+    /// Task 4.
+    BoxTransport(box_transport::State),
+}
+
+impl TaskState {
+    /// The state of `task` at the start of an episode.
+    pub const fn start(task: TaskId) -> TaskState {
+        match task {
+            TaskId::BoltPickPlace => TaskState::BoltPickPlace(bolt_pick_place::State::START),
+            TaskId::BeamPlate => TaskState::BeamPlate(beam_plate::State::START),
+            TaskId::BoltHandover => TaskState::BoltHandover(bolt_handover::State::START),
+            TaskId::BoxTransport => TaskState::BoxTransport(box_transport::State::START),
+        }
+    }
+
+    /// The task's hooks.
+    pub fn hooks_mut(&mut self) -> &mut dyn TaskHooks {
         match self {
-            TaskId::BoltPickPlace => 20,
-            TaskId::BeamPlate => 30,
-            TaskId::BoltHandover => 25,
-            TaskId::BoxTransport => 50,
+            TaskState::BoltPickPlace(s) => s,
+            TaskState::BeamPlate(s) => s,
+            TaskState::BoltHandover(s) => s,
+            TaskState::BoxTransport(s) => s,
+        }
+    }
+
+    /// The task's hooks, to read.
+    pub fn hooks(&self) -> &dyn TaskHooks {
+        match self {
+            TaskState::BoltPickPlace(s) => s,
+            TaskState::BeamPlate(s) => s,
+            TaskState::BoltHandover(s) => s,
+            TaskState::BoxTransport(s) => s,
         }
     }
 }

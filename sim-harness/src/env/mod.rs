@@ -20,7 +20,7 @@ use std::sync::Arc;
 
 use marc_controller::RobotArms;
 use marc_controller::bundle::PhaseParams;
-use marc_controller::controller::receive_rotation;
+use marc_controller::task::bolt_handover::receive_rotation;
 use marc_controller::task::observation::{
     LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of,
 };

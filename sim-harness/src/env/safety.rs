@@ -4,17 +4,19 @@
 //! against 64 / 79 % with the filter off). With it, the policy learns to live with the filter.
 //!
 //! The same filter code, configuration and held-object capsules as the controller
-//! (`marc_controller::controller::{held_capsule, obstacle_shape}`), run every control period
+//! (the task spec's held shapes and exchange rule, `marc_controller::stages::protect::obstacle_shape`),
+//! run every control period
 //! (10 ms) on the policy's constant joint-velocity proposal of the decision step, with the
 //! scene's fixed bodies (except the floor) as obstacles. As in the controller, a gripper that
 //! holds an object may touch obstacles (its object's capsule keeps the margin).
 
-use marc_controller::controller::{held_capsule, obstacle_shape};
 use marc_controller::frames::ObstacleBox;
 use marc_controller::phase::Side;
 use marc_controller::safety::geometry::Capsule;
 use marc_controller::safety::{FilterConfig, FilterInput, Obstacle, SHIPPED_COLLISION_MODEL, SafetyFilter};
+use marc_controller::stages::protect::obstacle_shape;
 use marc_controller::task::TaskId;
+use marc_controller::task::spec::Exchange;
 use marc_ik::{ARM_DOF, ArmModel, Link, ToolFrame};
 
 use crate::scene::{FixedRole, SceneSpec};
@@ -26,8 +28,9 @@ pub struct TrainingFilter {
     obstacles: Vec<Obstacle<f32>>,
     held: [Option<Capsule<f32>>; 2],
     last_qdot: [[f32; ARM_DOF]; 2],
-    /// Task 3: while the left arm holds the bolt, the grippers may meet (as in the controller).
-    hand_over_task: bool,
+    /// Task 3: while the giver holds the bolt, the grippers may meet (the task spec's exchange,
+    /// which the controller applies by phase).
+    exchange: Option<Exchange>,
     /// Control periods the filter changed the proposal (for statistics).
     pub interventions: u64,
 }
@@ -40,7 +43,12 @@ impl TrainingFilter {
         let right = ArmModel::new(&marc_ik::RIGHT_ARM).ok()?;
         let held = [(Side::Left, &left), (Side::Right, &right)].map(|(side, arm)| {
             let f = arm.frames(&[0.0; ARM_DOF]);
-            held_capsule(scene.task, side, &(f.link(Link::L7).inverse() * f.tool(ToolFrame::Fingertips)))
+            scene
+                .task
+                .spec()
+                .arm(side)
+                .held
+                .capsule(&(f.link(Link::L7).inverse() * f.tool(ToolFrame::Fingertips)))
         });
         let filter =
             SafetyFilter::new(left, right, &SHIPPED_COLLISION_MODEL, FilterConfig::default_100hz()).ok()?;
@@ -65,7 +73,7 @@ impl TrainingFilter {
             obstacles,
             held,
             last_qdot: [[0.0; ARM_DOF]; 2],
-            hand_over_task: scene.task == TaskId::BoltHandover,
+            exchange: scene.task.spec().exchange,
             interventions: 0,
         })
     }
@@ -92,7 +100,7 @@ impl TrainingFilter {
             obstacles: &self.obstacles,
             held: [0, 1].map(|a| if holding[a] { self.held[a] } else { None }),
             gripper_touches_obstacles: holding,
-            hand_over: self.hand_over_task && holding[0],
+            hand_over: self.exchange.is_some_and(|e| e.active_while_holding(holding)),
             // Training knows no phases: both arms weigh the same (the controller gives an arm
             // letting go of, or parked beside, its object priority).
             arm_weight: [1.0; 2],

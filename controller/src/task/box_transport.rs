@@ -1,0 +1,316 @@
+//! Task 4, `box-transport`: the wheels bring the robot to the box while both arms approach its
+//! handles; both grasps start together (each rises to above its bar, turns over it in joint
+//! space and descends onto it), then both arms lift. Where both fingertips are near their
+//! handles but a grasp is out of reach, the arms rise and hold and the controller drives the
+//! base closer.
+
+use nalgebra::Vector3;
+
+use crate::base::{SHIPPED_WHEELS, wheels_for};
+use crate::frames::Faults;
+use crate::motion::{IkLine, MotionLimits};
+use crate::phase::{ArmState, Phase, Side};
+use crate::task::hooks::{Context, TaskHooks, common};
+use crate::task::predicates::distance;
+use crate::task::spec::{ArmSpec, GraspPoint, GraspStyle, HeldShape, PhaseRules, TaskSpec};
+use crate::task::{AgentRole, WHEEL_ACTION_DIM};
+use marc_ik::pose::{Pose, pose};
+use marc_ik::{ARM_DOF, ToolFrame};
+
+/// How far above its handle bar a gripper first goes, turned straight down across the bar,
+/// before it descends onto the bar, m.
+pub const PREGRASP_HEIGHT_M: f32 = 0.10;
+/// The joint-space moves to the pre-grasp pose run each joint at most at this fraction of its
+/// speed limit.
+pub const PREGRASP_SPEED_FRACTION: f32 = 0.5;
+/// The grasp pose's elbow (joint 4) must be bent at least this much, rad.
+pub const ELBOW_MARGIN_RAD: f32 = 0.5;
+/// Speed at which the controller drives the base towards the handles while both fingertips
+/// are near them but a grasp is out of reach, m/s (a first choice, not tuned).
+pub const CLOSING_SPEED_M_S: f32 = 0.15;
+/// Longest the base closes in, s (0.75 m at [`CLOSING_SPEED_M_S`]); then it stops and the arms
+/// keep holding. Measured, 1,000 dynamic seeds: the base closed in in 826 episodes, for at
+/// most 3.03 s (the arms' rise included).
+pub const CLOSING_MAX_S: f32 = 5.0;
+
+/// The task's facts.
+pub const SPEC: TaskSpec = TaskSpec {
+    name: "box-transport",
+    agents: &[AgentRole::Wheels, AgentRole::LeftArm, AgentRole::RightArm],
+    episode_steps: 50,
+    arms: [arm(0), arm(1)],
+    exchange: None,
+};
+
+/// Each arm: its handle (target `slot`) is its grasp point, and the lift goes straight up.
+const fn arm(slot: usize) -> ArmSpec {
+    ArmSpec {
+        grasp_point: GraspPoint::Target(slot),
+        target_slot: slot,
+        grasp: GraspStyle::AcrossBar,
+        held: HeldShape::Nothing,
+        place: None,
+        rules: PhaseRules { lifts_with_partner: true, ..PhaseRules::PICK_AND_PLACE },
+        slows_approach: false,
+        release_priority: false,
+    }
+}
+
+/// Where an arm's grasp is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum GraspStage {
+    /// On the descent onto the bar (or not grasping).
+    Line,
+    /// Rising straight up to the pre-grasp height.
+    Rise,
+    /// The joint-space move to the pre-grasp pose above the bar.
+    Over,
+}
+
+/// The task's state.
+#[derive(Clone, Copy, Debug)]
+pub struct State {
+    grasp: [GraspStage; 2],
+    /// The pre-grasp configuration found when the grasp began.
+    pregrasp_q: [Option<[f32; ARM_DOF]>; 2],
+    /// Both fingertips came near their handles while a grasp was out of reach: the arms have
+    /// risen above the handles and the base drives towards them until both grasps are
+    /// reachable.
+    closing: bool,
+    /// Cycles the base has closed in for.
+    closing_cycles: u32,
+}
+
+impl State {
+    /// At the start of an episode.
+    pub const START: State =
+        State { grasp: [GraspStage::Line; 2], pregrasp_q: [None; 2], closing: false, closing_cycles: 0 };
+}
+
+impl TaskHooks for State {
+    fn before_phases(
+        &mut self,
+        cx: &Context<'_, '_>,
+        arms: &mut [ArmState; 2],
+        faults: &mut Faults,
+    ) -> [bool; 2] {
+        let view = cx.view;
+        let q = &view.frame.get().arm_q;
+        // As training grants it: the fingertips within the hand-over distance of the handle,
+        // and the pre-grasp and grasp poses within the limits (no alignment: training grants
+        // the lift without it, and policies waiting for it hovered at the handles and knocked
+        // the box away). While the base closes in, the arms have risen off their handles on
+        // purpose.
+        let mut near = [false; 2];
+        let mut may_start = [false; 2];
+        for side in Side::ALL {
+            if side.of(arms).phase != Phase::Approach {
+                continue;
+            }
+            let object = *side.of(&view.objects);
+            let close = distance(&view.tip(side), &object) < cx.params.handover_distance_m || self.closing;
+            *side.of_mut(&mut near) = close;
+            *side.of_mut(&mut may_start) =
+                close && pregrasp(cx, side, side.of(&view.tips), object, side.of(q)).is_some();
+        }
+        // Both arms start their grasps together (training grants the lift when both fingertips
+        // are near their handles at once; the base stops as soon as one arm leaves Approach).
+        let both = may_start.iter().all(|&m| m) && near.iter().all(|&n| n);
+        // Both near, a grasp out of reach: the arms rise straight up to the pre-grasp height
+        // and hold there, and the base closes in (measured, 100 dynamic seeds: 13 of 15
+        // failures never began a grasp, both tips 5-10 cm from their handles with the elbows
+        // nearly straight; the policies stretched the arms into the box and pushed it away).
+        let approaching = arms.iter().all(|a| a.phase == Phase::Approach);
+        if !both && !self.closing && approaching && near.iter().all(|&n| n) {
+            let rise = Side::ALL
+                .map(|side| rise(&cx.motion, side, side.of(&view.tips), *side.of(&view.objects), side.of(q)));
+            if let [Some(left), Some(right)] = rise {
+                self.closing = true;
+                self.grasp = [GraspStage::Rise; 2];
+                arms[0].line = Some(left);
+                arms[1].line = Some(right);
+            }
+        }
+        // A grasp stage that has arrived hands over to the next one, aimed at where the bar is
+        // now.
+        for side in Side::ALL {
+            let tip_pose = side.of(&view.tips);
+            let arm = side.of_mut(arms);
+            let stage = *side.of(&self.grasp);
+            let Some(line) = arm.line else { continue };
+            let qdot = side.of(&view.frame.get().arm_qdot);
+            if arm.phase != Phase::Grasp
+                || stage == GraspStage::Line
+                || !line.arrived(&tip_pose.translation.vector, qdot, cx.params.place_tolerance_m)
+            {
+                continue;
+            }
+            let object = *side.of(&view.objects);
+            let q_now = side.of(q);
+            let next = if stage == GraspStage::Rise {
+                // Aimed at the bar where it is now; else the pre-grasp configuration found when
+                // the grasp began, from where the arm is now.
+                pregrasp(cx, side, tip_pose, object, q_now).map(|(_, over)| over).or_else(|| {
+                    let model = side.of(cx.motion.arms);
+                    side.of(&self.pregrasp_q).map(|q_pre| {
+                        let goal = model.frames(&q_pre).tool(ToolFrame::Fingertips);
+                        let vmax = model.speed_limits();
+                        IkLine::joint_move(
+                            *tip_pose,
+                            goal,
+                            *q_now,
+                            q_pre,
+                            vmax,
+                            PREGRASP_SPEED_FRACTION,
+                            cx.motion.dt,
+                        )
+                        .as_stage()
+                    })
+                })
+            } else {
+                Some(common::grasp_line(cx, side))
+            };
+            match next {
+                Some(next) => {
+                    arm.line = Some(next);
+                    *side.of_mut(&mut self.grasp) =
+                        if stage == GraspStage::Rise { GraspStage::Over } else { GraspStage::Line };
+                }
+                None => {
+                    *faults = faults.union(Faults::IK_FAILED);
+                    arm.phase = Phase::Hold;
+                }
+            }
+        }
+        [both; 2]
+    }
+
+    fn enter_phase(
+        &mut self,
+        cx: &Context<'_, '_>,
+        _arms: &[ArmState; 2],
+        side: Side,
+        _from: Phase,
+        next: Phase,
+    ) -> Option<IkLine> {
+        let view = cx.view;
+        let grasp = match next {
+            Phase::Grasp => {
+                let q = side.of(&view.frame.get().arm_q);
+                pregrasp(cx, side, side.of(&view.tips), *side.of(&view.objects), q)
+            }
+            _ => None,
+        };
+        *side.of_mut(&mut self.pregrasp_q) = grasp.and_then(|(_, over)| over.joints.map(|(_, q_pre)| q_pre));
+        match (next, grasp) {
+            (Phase::Grasp, Some((up, _))) => {
+                *side.of_mut(&mut self.grasp) = GraspStage::Rise;
+                Some(up)
+            }
+            (Phase::Grasp, None) => {
+                *side.of_mut(&mut self.grasp) = GraspStage::Line;
+                Some(common::grasp_line(cx, side))
+            }
+            _ => {
+                // The arms never place: they lift.
+                let mut unused = crate::motion::place::Placing::START;
+                common::enter_phase(cx, side, next, &mut unused)
+            }
+        }
+    }
+
+    fn drive_base(
+        &mut self,
+        cx: &Context<'_, '_>,
+        arms: &[ArmState; 2],
+        wheels: &mut [f32; WHEEL_ACTION_DIM],
+    ) {
+        if !self.closing {
+            return;
+        }
+        let frame = cx.view.frame.get();
+        // The base drives straight towards the middle of the two handles (base frame,
+        // horizontally) every cycle until a grasp begins, then stops at once.
+        let driving = arms.iter().all(|a| a.phase == Phase::Approach);
+        // Only once both arms are up: a base driving on with the fingertips still at the
+        // handles' height pushed the box (measured, dynamic mode: the box pushed 8 cm and
+        // tipped over).
+        let risen = arms.iter().all(|a| a.line.is_some_and(|l| l.done >= l.cycles));
+        let in_time = (self.closing_cycles as f32) * cx.motion.dt < CLOSING_MAX_S;
+        let t = |k: usize| frame.targets.get(k).copied().unwrap_or([0.0; 3]);
+        let ([lx, ly, _], [rx, ry, _]) = (t(0), t(1));
+        let (mx, my) = (0.5 * (lx + rx), 0.5 * (ly + ry));
+        let norm = libm::sqrtf(mx * mx + my * my);
+        *wheels = if driving && risen && in_time && norm > 1e-3 {
+            self.closing_cycles = self.closing_cycles.saturating_add(1);
+            let v = CLOSING_SPEED_M_S / norm;
+            let [s0, s1, s2, s3, ..] = frame.wheels;
+            wheels_for(&SHIPPED_WHEELS, &[mx * v, my * v, 0.0], &[s0, s1, s2, s3])
+        } else {
+            [0.0; WHEEL_ACTION_DIM]
+        };
+        if !driving {
+            self.closing = false;
+        }
+    }
+
+    fn follows_line(&self, _side: Side, arm: &ArmState) -> bool {
+        self.closing && arm.phase == Phase::Approach && arm.line.is_some()
+    }
+
+    fn box_closing(&self) -> bool {
+        self.closing
+    }
+}
+
+/// The first two stages of arm `side`'s grasp (at `q`, its fingertips at `tip`) of the handle
+/// bar at `point`, `(up, over)`: straight up (rotation kept) to [`PREGRASP_HEIGHT_M`] above the
+/// bar (no move when already that high), then a joint-space move to the pre-grasp pose there,
+/// turned as the grasp line turns it; the descent onto the bar follows. `None` when the
+/// pre-grasp or the grasp pose is outside the joint limits. Joint space, not a Cartesian line:
+/// a policy's gripper arrives near the bar tilted and turned, and the line turning it straight
+/// down on the way passes wrist configurations out of reach (measured: grasp lines failing
+/// their IK on the first cycle, or following a flipped wrist 15 cm away from the bar); rising
+/// first keeps the turning fingers off the box.
+fn pregrasp(
+    cx: &Context<'_, '_>,
+    side: Side,
+    tip: &Pose<f32>,
+    point: [f32; 3],
+    q: &[f32; ARM_DOF],
+) -> Option<(IkLine, IkLine)> {
+    let m = &cx.motion;
+    let arm = side.of(m.arms);
+    let goal = crate::motion::grasp::grasp_line(m, cx.view, GraspStyle::AcrossBar, tip, point).goal;
+    let height = goal.translation.vector.z + PREGRASP_HEIGHT_M;
+    let mut pre = goal;
+    pre.translation.vector.z = height;
+    let up = rise(m, side, tip, point, q)?;
+    let q_pre = arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
+    let q_goal = arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?.q;
+    if libm::fabsf(q_goal[3]) < ELBOW_MARGIN_RAD {
+        return None;
+    }
+    let over = IkLine::joint_move(*tip, pre, *q, q_pre, arm.speed_limits(), PREGRASP_SPEED_FRACTION, m.dt);
+    Some((up, over.as_stage()))
+}
+
+/// The first stage of the grasp of the bar at `point` by arm `side` at `q` with its fingertips
+/// at `tip`: a joint-space move straight up (rotation kept) to [`PREGRASP_HEIGHT_M`] above the
+/// bar (no move when already that high). `None` when that pose is outside the joint limits.
+fn rise(
+    m: &MotionLimits<'_>,
+    side: Side,
+    tip: &Pose<f32>,
+    point: [f32; 3],
+    q: &[f32; ARM_DOF],
+) -> Option<IkLine> {
+    let arm = side.of(m.arms);
+    let [_, _, z] = point;
+    let height = z + PREGRASP_HEIGHT_M;
+    let v = tip.translation.vector;
+    let top = pose(*tip.rotation.matrix(), Vector3::new(v.x, v.y, v.z.max(height)));
+    let q_top = arm.solve_nearest(&top, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
+    let vmax = arm.speed_limits();
+    Some(IkLine::joint_move(*tip, top, *q, q_top, vmax, PREGRASP_SPEED_FRACTION, m.dt).as_stage())
+}
