@@ -195,8 +195,7 @@ fn main() {
                 base_prev: [0.0; 3],
                 obstacles: &obstacles,
                 held: [None, None],
-                gripper_touches_obstacles: [false; 2],
-                hand_over: false,
+                allowed: &[],
                 arm_weight: [1.0; 2],
             };
             black_box(filter.filter(black_box(&input)))

@@ -100,8 +100,7 @@ fn arm_input<'a>(
         base_prev: [0.0; 3],
         obstacles,
         held,
-        gripper_touches_obstacles: [false; 2],
-        hand_over: false,
+        allowed: &[],
         arm_weight: [1.0; 2],
     }
 }
@@ -179,8 +178,7 @@ fn pressing_sequence() -> Vec<CycleInput> {
             base_prev: [0.0; 3],
             obstacles: &obs,
             held: [Some(bolt), Some(bolt)],
-            gripper_touches_obstacles: [false; 2],
-            hand_over: false,
+            allowed: &[],
             arm_weight: [1.0; 2],
         });
         for (qa, va) in q.iter_mut().zip(r.qdot.iter()) {

@@ -13,6 +13,7 @@ use crate::controller::Controller;
 use crate::frames::{CommandFrame, ObstacleBox, SensorFrame, WirePose};
 use crate::phase::{Phase, Side};
 use crate::task::TaskId;
+use crate::task::spec::GraspPoint;
 use marc_ik::{ARM_DOF, ArmModel, ToolFrame};
 
 /// Start configuration of both arms, rad: elbows bent, grippers pointing forward and down.
@@ -53,6 +54,12 @@ pub fn hash_command(mut h: u64, c: &CommandFrame) -> u64 {
     fnv1a64(h, &s.faults.0.to_le_bytes())
 }
 
+/// The task's arms grasp its targets (the box's handles), not an object on the table: the
+/// stream then places the targets ahead of the fingertips.
+fn grasps_targets(task: TaskId) -> bool {
+    matches!(task.spec().arm(Side::Left).grasp_point, GraspPoint::Target(_))
+}
+
 /// The first frame of the scripted stream for `task` (in the box task the handles, the arms'
 /// grasp points, are the ones placed ahead of the fingertips).
 pub fn first_frame(task: TaskId, left: &ArmModel<f32>) -> SensorFrame {
@@ -61,7 +68,7 @@ pub fn first_frame(task: TaskId, left: &ArmModel<f32>) -> SensorFrame {
     // ahead of each gripper (the arms are mirror images in y at START_Q), coming 1 mm closer
     // each cycle for the first 30 (the base driving to the box): the arms approach (and the
     // base drives) first, and the grasp begins when both are near.
-    let (object0, [target0, target1]) = if task == TaskId::BoxTransport {
+    let (object0, [target0, target1]) = if grasps_targets(task) {
         ([0.9, 0.0, 0.85], handles(left, 0))
     } else {
         (at(0.05), [[0.75, 0.15, 0.95], [0.75, -0.15, 0.95]])
@@ -132,7 +139,7 @@ pub fn run_observed(
     let right = ArmModel::new(&marc_ik::RIGHT_ARM).ok();
     let mut h = FNV64_START;
     for k in 0..cycles {
-        if controller.task() == TaskId::BoxTransport {
+        if grasps_targets(controller.task()) {
             if k < 20 {
                 frame.targets = handles(left, k);
             } else if controller.phase(Side::Left) == Phase::Approach {

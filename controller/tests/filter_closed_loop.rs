@@ -155,8 +155,7 @@ fn run_scenarios(config: FilterConfig<f64>, count: usize, seed: u64) {
                 base_prev: [0.0; 3],
                 obstacles: &obstacles,
                 held: [None, None],
-                gripper_touches_obstacles: [false; 2],
-                hand_over: false,
+                allowed: &[],
                 arm_weight: [1.0; 2],
             });
             if out.report.intervened {
@@ -236,8 +235,7 @@ fn a_link_inside_the_margin_of_the_torso_backs_out() {
             base_prev: [0.0; 3],
             obstacles: &[],
             held: [None, None],
-            gripper_touches_obstacles: [false; 2],
-            hand_over: false,
+            allowed: &[],
             arm_weight: [1.0; 2],
         };
         // Only states whose nearest pair is this link and the torso (nothing else to keep).

@@ -56,7 +56,7 @@ proptest! {
         let split = |v: [f64; 14]| -> [[f64; ARM_DOF]; 2] { [core::array::from_fn(|i| v[i]), core::array::from_fn(|i| v[i + 7])] };
         let obs: Vec<Obstacle<f64>> = obstacles.into_iter().map(|shape| Obstacle { shape, collides_with_held: true }).collect();
         let held = held.map(|(a, b, radius)| Capsule { a, b, radius });
-        let input = FilterInput { q: split(q), qdot_ref: split(r), qdot_prev: split(prev), base_ref: base, base_prev: [0.0; 3], obstacles: &obs, held: [held, None], gripper_touches_obstacles: [false; 2], hand_over: false, arm_weight: [1.0; 2] };
+        let input = FilterInput { q: split(q), qdot_ref: split(r), qdot_prev: split(prev), base_ref: base, base_prev: [0.0; 3], obstacles: &obs, held: [held, None], allowed: &[], arm_weight: [1.0; 2] };
         let out = f.filter(&input);
         prop_assert!(out.qdot.iter().flatten().all(|x| x.is_finite()));
         prop_assert!(out.base.iter().all(|x| x.is_finite()));
@@ -69,7 +69,7 @@ proptest! {
     fn finite_random_states_solve_or_fall_back(q in prop::array::uniform14(-3.0..3.0f64), r in prop::array::uniform14(-3.0..3.0f64)) {
         let mut f = filter();
         let split = |v: [f64; 14]| -> [[f64; ARM_DOF]; 2] { [core::array::from_fn(|i| v[i]), core::array::from_fn(|i| v[i + 7])] };
-        let input = FilterInput { q: split(q), qdot_ref: split(r), qdot_prev: [[0.0; ARM_DOF]; 2], base_ref: None, base_prev: [0.0; 3], obstacles: &[], held: [None, None], gripper_touches_obstacles: [false; 2], hand_over: false, arm_weight: [1.0; 2] };
+        let input = FilterInput { q: split(q), qdot_ref: split(r), qdot_prev: [[0.0; ARM_DOF]; 2], base_ref: None, base_prev: [0.0; 3], obstacles: &[], held: [None, None], allowed: &[], arm_weight: [1.0; 2] };
         let out = f.filter(&input);
         // Without acceleration limits and with every pair outside the safety distance zero
         // velocity is feasible: it must solve. Inside it, a link in the robot's own static

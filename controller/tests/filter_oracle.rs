@@ -146,8 +146,7 @@ fn matches_clarabel_on_10000_robot_states() {
             base_prev: [0.0; 3],
             obstacles: &obstacles,
             held: s.held,
-            gripper_touches_obstacles: [false; 2],
-            hand_over: false,
+            allowed: &[],
             arm_weight: [1.0; 2],
         };
         f.build_problem(&input).expect("finite input");
@@ -210,8 +209,7 @@ fn f32_filter_matches_clarabel_within_1e_4() {
             base_prev: [0.0; 3],
             obstacles: &obstacles,
             held,
-            gripper_touches_obstacles: [false; 2],
-            hand_over: false,
+            allowed: &[],
             arm_weight: [1.0; 2],
         };
         let out = f.filter(&input);
@@ -296,8 +294,7 @@ fn safe_proposals_come_back_unchanged_and_outputs_are_feasible() {
             base_prev: [0.0; 3],
             obstacles: &obstacles,
             held: [None, None],
-            gripper_touches_obstacles: [false; 2],
-            hand_over: false,
+            allowed: &[],
             arm_weight: [1.0; 2],
         };
         f.build_problem(&input).expect("finite");
@@ -343,8 +340,7 @@ fn non_finite_input_gives_the_braking_fallback() {
         base_prev: [0.0; 3],
         obstacles: &[],
         held: [None, None],
-        gripper_touches_obstacles: [false; 2],
-        hand_over: false,
+        allowed: &[],
         arm_weight: [1.0; 2],
     });
     assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::NonFiniteInput);
@@ -364,8 +360,7 @@ fn non_finite_input_gives_the_braking_fallback() {
         base_prev: [0.0; 3],
         obstacles: &bad_obstacle,
         held: [None, None],
-        gripper_touches_obstacles: [false; 2],
-        hand_over: false,
+        allowed: &[],
         arm_weight: [1.0; 2],
     });
     assert_eq!(out.report.outcome, marc_controller::safety::FilterOutcome::NonFiniteInput);
@@ -400,8 +395,7 @@ fn arm_weight_gives_an_arm_priority() {
         base_prev: [0.0; 3],
         obstacles: &[],
         held: [None, None],
-        gripper_touches_obstacles: [false; 2],
-        hand_over: false,
+        allowed: &[],
         arm_weight,
     };
     let change = |out: &marc_controller::safety::FilterOutput<f64>, a: usize| {

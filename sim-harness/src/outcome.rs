@@ -13,6 +13,7 @@
 //! - **Self-collisions** and **object collisions**: how many times a contact began, checked
 //!   every 0.1 s (one decision step).
 
+use marc_controller::phase::Side;
 use marc_controller::task::TaskId;
 
 use crate::env::PLATE_YAW_TOLERANCE_RAD;
@@ -126,13 +127,15 @@ impl Monitor {
                     if world.held_by(arm) == Some(i) {
                         out.picked[arm] = true;
                     }
-                    // Task 2's bolt goes into the plate's hole: at its target without the
-                    // plate there it is not installed (the controller's phase machine lets the
+                    // Task 2's bolt goes into the plate's hole (the task spec's rule that it is
+                    // placed after its partner's object): at its target without the plate
+                    // there it is not installed (the controller's phase machine lets the
                     // right arm set it down first; measured, a policy's bolt "placed" in 23 of
                     // 30 dynamic episodes with no plate placed).
-                    let plate_there = task != TaskId::BeamPlate
-                        || arm == 0
-                        || slot_object(world, 0).is_some_and(|p| Self::at_target(world, p, 0));
+                    let side = if arm == 0 { Side::Left } else { Side::Right };
+                    let partner = 1 - arm;
+                    let plate_there = !task.spec().arm(side).rules.places_after_partner
+                        || slot_object(world, partner).is_some_and(|p| Self::at_target(world, p, partner));
                     out.placed[arm] = out.picked[arm] && plate_there && Self::at_target(world, i, arm);
                 }
             }

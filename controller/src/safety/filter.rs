@@ -30,6 +30,7 @@ use marc_ik::{ARM_DOF, ArmModel, Link, LinkFrames, Real};
 use super::collision_model::{
     ARM_BODIES, CollisionModelSpec, GRIPPER_BODY, STATIC_BODIES, StaticBodySpec, StaticOwner,
 };
+use super::contacts::{AllowedContact, Exemptions};
 use super::geometry::{
     Capsule, Cuboid, Shape, Sphere, bounding_sphere, closest_point_segment, proximity_within,
 };
@@ -200,15 +201,9 @@ pub struct FilterInput<'a, T: Real> {
     pub obstacles: &'a [Obstacle<T>],
     /// Held object per arm: a capsule in that arm's link-7 frame.
     pub held: [Option<Capsule<T>>; ARMS],
-    /// Per arm: the gripper may touch the obstacles (an IK phase reaching an object on a table
-    /// or setting one down: its capsule, a bound of the whole gripper, reaches 10 cm past the
-    /// fingertip centre). Its other bodies keep their margins.
-    pub gripper_touches_obstacles: [bool; ARMS],
-    /// Task 3's exchange: the two grippers may meet, and each held object may touch the other
-    /// arm's gripper and the other held object (it is the same bolt; the receiving gripper closes around the bolt the other one holds; both
-    /// gripper capsules, bounds of whole grippers, overlap long before the fingers do). Every
-    /// other pair keeps its margin.
-    pub hand_over: bool,
+    /// The pairs of parts that may touch this cycle (a gripper on the object it grasps, task 3's
+    /// exchange); every other pair keeps its margin.
+    pub allowed: &'a [AllowedContact],
     /// Per arm, a multiplier of its joints' objective weights (1 = the configured weights;
     /// finite and > 0, else the input is refused as [`FilterOutcome::NonFiniteInput`]). A
     /// large value gives that arm priority: the filter then changes the other arm's motion
@@ -552,18 +547,33 @@ impl<T: Real> SafetyFilter<T> {
         out
     }
 
-    /// Assembles the cycle's QP into [`problem`](Self::problem). `Err` for non-finite input.
-    #[allow(clippy::needless_range_loop)] // joint i of arm a is variable a·7 + i: indices are the point
+    /// Assembles the cycle's QP into [`problem`](Self::problem), in stages: the variables'
+    /// bounds and weights, the bodies with how far each can move this cycle, the pairs near
+    /// enough to matter (less the allowed contacts), and their barrier rows. `Err` for
+    /// non-finite input.
     pub fn build_problem(&mut self, input: &FilterInput<'_, T>) -> Result<Assembly<T>, FilterOutcome> {
         if !input_is_finite(input) {
             return Err(FilterOutcome::NonFiniteInput);
         }
-        let c = self.config;
         let with_base = input.base_ref.is_some();
         let n = if with_base { MAX_VARS } else { ARM_VARS };
         self.problem.clear(n);
+        self.set_bounds(input);
+        // Geometry.
+        let [left_model, right_model] = &self.arms;
+        let [left_q, right_q] = &input.q;
+        let frames = [left_model.frames(left_q), right_model.frames(right_q)];
+        let (truncated, smallest) = self.collect_pairs(input, &frames);
+        self.push_barrier_rows(&frames, n, with_base)?;
+        Ok(Assembly { truncated, smallest_distance: smallest })
+    }
+
+    /// Stage 1: each variable's bounds (joint limits less the margin, speed and acceleration
+    /// limits), objective weight and reference.
+    #[allow(clippy::needless_range_loop)] // joint i of arm a is variable a·7 + i: indices are the point
+    fn set_bounds(&mut self, input: &FilterInput<'_, T>) {
+        let c = self.config;
         let dt = c.dt;
-        // Bounds and weights.
         for (arm, model) in self.arms.iter().enumerate() {
             for j in 0..ARM_DOF {
                 let i = arm * ARM_DOF + j;
@@ -608,11 +618,17 @@ impl<T: Real> SafetyFilter<T> {
                 set(&mut self.problem.reference, i, at(&base_ref, k));
             }
         }
-        // Geometry.
-        let [left_model, right_model] = &self.arms;
-        let [left_q, right_q] = &input.q;
-        let frames = [left_model.frames(left_q), right_model.frames(right_q)];
-        let arm_shapes = self.arm_shapes(&frames);
+    }
+
+    /// Stages 2 and 3: every body with its shape, bounding sphere and reach this cycle, then
+    /// the pairs within their activation distance into the pair buffer, less the allowed
+    /// contacts. Returns whether the buffer overflowed and the smallest distance found, m.
+    fn collect_pairs(&mut self, input: &FilterInput<'_, T>, frames: &[LinkFrames<T>; ARMS]) -> (bool, T) {
+        let c = self.config;
+        let dt = c.dt;
+        let with_base = input.base_ref.is_some();
+        let exempt = Exemptions::of(input.allowed);
+        let arm_shapes = self.arm_shapes(frames);
         let held_shapes: [Option<Shape<T>>; ARMS] = core::array::from_fn(|arm| {
             let (Some(Some(h)), Some(f)) = (input.held.get(arm), frames.get(arm)) else { return None };
             let f = f.link(Link::L7);
@@ -697,7 +713,7 @@ impl<T: Real> SafetyFilter<T> {
         // Left × right (in a hand-over the grippers may meet).
         for (i, a) in left_bodies.iter().enumerate() {
             for (j, b) in right_bodies.iter().enumerate() {
-                if !(input.hand_over && i == GRIPPER_BODY && j == GRIPPER_BODY) {
+                if !(exempt.grippers_meet && i == GRIPPER_BODY && j == GRIPPER_BODY) {
                     collect.test(a, b);
                 }
             }
@@ -710,17 +726,18 @@ impl<T: Real> SafetyFilter<T> {
                         collect.test(body, st);
                     }
                 }
-                let exempt =
-                    a == GRIPPER_BODY && input.gripper_touches_obstacles.get(arm).copied().unwrap_or(false);
+                let on_obstacles =
+                    a == GRIPPER_BODY && exempt.gripper_obstacles.get(arm).copied().unwrap_or(false);
                 for (ob, _) in obstacles.iter().flatten() {
-                    if !exempt {
+                    if !on_obstacles {
                         collect.test(body, ob);
                     }
                 }
             }
             if let Some(h) = held {
+                let held_on_gripper = exempt.held_other_gripper.get(arm).copied().unwrap_or(false);
                 for (b, body) in others.iter().enumerate() {
-                    if !(input.hand_over && b == GRIPPER_BODY) {
+                    if !(held_on_gripper && b == GRIPPER_BODY) {
                         collect.test(h, body);
                     }
                 }
@@ -739,12 +756,24 @@ impl<T: Real> SafetyFilter<T> {
             }
         }
         if let [Some(h0), Some(h1)] = &held_bodies
-            && !input.hand_over
+            && !exempt.held_held
         {
             collect.test(h0, h1);
         }
-        let (count, truncated, smallest) = (collect.count, collect.truncated, collect.smallest);
-        self.pair_count = count;
+        self.pair_count = collect.count;
+        (collect.truncated, collect.smallest)
+    }
+
+    /// Stage 4: one barrier row per collected pair, left out where the bounds already imply
+    /// it (exact presolve) or where no motion could change it.
+    fn push_barrier_rows(
+        &mut self,
+        frames: &[LinkFrames<T>; ARMS],
+        n: usize,
+        with_base: bool,
+    ) -> Result<(), FilterOutcome> {
+        let c = self.config;
+        let dt = c.dt;
         // Barrier rows. Per joint its axis `a` and origin `o`, looked up once.
         let screws: [[(Vector3<T>, Vector3<T>); ARM_DOF]; ARMS] = core::array::from_fn(|arm| {
             core::array::from_fn(|j| {
@@ -829,7 +858,7 @@ impl<T: Real> SafetyFilter<T> {
             }
             self.problem.push_row(&row, rhs);
         }
-        Ok(Assembly { truncated, smallest_distance: smallest })
+        Ok(())
     }
 
     /// World capsules of every arm body.

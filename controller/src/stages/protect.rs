@@ -12,9 +12,10 @@ use crate::motion::grasp::PRIORITY_ARM_WEIGHT;
 use crate::phase::{ArmState, Phase, Side};
 use crate::safety::filter::{FilterOutput, FilterReport};
 use crate::safety::geometry::{Capsule, Cuboid, Shape};
-use crate::safety::{FilterInput, Obstacle, SafetyFilter};
+use crate::safety::{AllowedContact, FilterInput, Obstacle, SafetyFilter};
 use crate::task::WHEEL_ACTION_DIM;
 use crate::task::spec::TaskSpec;
+use heapless::Vec;
 use marc_ik::ARM_DOF;
 use marc_ik::pose::pose;
 
@@ -65,6 +66,7 @@ pub fn protect(
         *slot = Obstacle { shape: obstacle_shape(b), collides_with_held: true };
     }
     let phases = arms.map(|a| a.phase);
+    let allowed = allowed_contacts(spec, phases);
     let input = FilterInput {
         q: frame.arm_q,
         qdot_ref: proposal.qdot_ref,
@@ -79,15 +81,7 @@ pub fn protect(
             let phase = *side.of(&phases);
             if phase.holds() && phase != Phase::Place { *side.of(held) } else { None }
         }),
-        // The gripper's capsule bounds the whole gripper and reaches 10 cm past the fingertip
-        // centre: it would keep the fingers from any object on a table. The IK phases bring
-        // the gripper onto an object or set one down; while it holds one, the object's own
-        // capsule (which the fingers close around) keeps the margin instead.
-        gripper_touches_obstacles: phases.map(|p| {
-            matches!(p, Phase::Grasp | Phase::Place | Phase::Release | Phase::Receive | Phase::Retreat)
-                || p.holds()
-        }),
-        hand_over: spec.exchange.is_some_and(|e| e.active(phases)),
+        allowed: &allowed,
         arm_weight: Side::ALL.map(|side| {
             let releasing = matches!(side.of(&phases), Phase::Release | Phase::Retreat);
             if spec.arm(side).release_priority && releasing { PRIORITY_ARM_WEIGHT } else { 1.0 }
@@ -112,6 +106,31 @@ pub fn protect(
         (None, w) => w.unwrap_or([0.0; WHEEL_ACTION_DIM]),
     };
     Protected { out, wheels }
+}
+
+/// The contacts allowed with the arms in `phases`. The gripper's capsule bounds the whole
+/// gripper and reaches 10 cm past the fingertip centre: it would keep the fingers from any
+/// object on a table. The IK phases bring the gripper onto an object or set one down, and
+/// while it holds one, the object's own capsule (which the fingers close around) keeps the
+/// margin instead: in those phases the gripper may touch the obstacles. The task's exchange
+/// adds its own while it is under way.
+pub fn allowed_contacts(spec: &TaskSpec, phases: [Phase; 2]) -> Vec<AllowedContact, 6> {
+    let mut allowed = Vec::new();
+    for (arm, phase) in (0u8..).zip(phases) {
+        let on_object =
+            matches!(phase, Phase::Grasp | Phase::Place | Phase::Release | Phase::Receive | Phase::Retreat)
+                || phase.holds();
+        if on_object {
+            // Capacity 6: two of these and the exchange's four.
+            let _ = allowed.push(AllowedContact::gripper_on_obstacles(arm));
+        }
+    }
+    if let Some(exchange) = spec.exchange.filter(|e| e.active(phases)) {
+        for contact in exchange.allowed_contacts() {
+            let _ = allowed.push(contact);
+        }
+    }
+    allowed
 }
 
 /// The safety filter's shape of a frame's obstacle box (base frame).

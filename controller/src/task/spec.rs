@@ -9,6 +9,7 @@ use nalgebra::Vector3;
 use crate::motion::place::PlaceStyle;
 use crate::phase::{Phase, Side};
 use crate::safety::geometry::Capsule;
+use crate::safety::{AllowedContact, Part};
 use crate::task::AgentRole;
 use crate::task::predicates::{HANDOVER_GRASP_OFFSET_M, bolt_axis_point};
 use marc_ik::pose::Pose;
@@ -212,6 +213,19 @@ impl Exchange {
     pub fn active(&self, phases: [Phase; 2]) -> bool {
         matches!(*self.giver.of(&phases), Phase::Transport | Phase::HandOver | Phase::Release)
             && matches!(*self.giver.other().of(&phases), Phase::Approach | Phase::Receive | Phase::Transport)
+    }
+
+    /// The contacts the exchange allows: the two grippers, each held object with the other
+    /// arm's gripper, and the two held objects (the receiving gripper closes around the bolt
+    /// the other one holds; both gripper capsules, bounds of whole grippers, overlap long
+    /// before the fingers do).
+    pub const fn allowed_contacts(&self) -> [AllowedContact; 4] {
+        [
+            AllowedContact(Part::Gripper(0), Part::Gripper(1)),
+            AllowedContact(Part::Held(0), Part::Gripper(1)),
+            AllowedContact(Part::Held(1), Part::Gripper(0)),
+            AllowedContact(Part::Held(0), Part::Held(1)),
+        ]
     }
 
     /// The same rule where phases are unknown (training): while the giver holds the object.

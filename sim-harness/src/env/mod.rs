@@ -20,6 +20,7 @@ use std::sync::Arc;
 
 use marc_controller::RobotArms;
 use marc_controller::bundle::PhaseParams;
+use marc_controller::phase::Side;
 use marc_controller::task::bolt_handover::receive_rotation;
 use marc_controller::task::observation::{
     LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of,
@@ -482,8 +483,11 @@ impl TaskEnv {
                     let yaw_ok = self.task != TaskId::BeamPlate
                         || arm != 0
                         || self.plate_yaw_error() < PLATE_YAW_TOLERANCE_RAD;
-                    // The bolt goes into the plate's hole: the plate must be there first.
-                    let order_ok = self.task != TaskId::BeamPlate || arm != 1 || self.info.placed[0];
+                    // The bolt goes into the plate's hole: the plate must be there first (the
+                    // task spec's rule, which the controller's phase machine follows too).
+                    let side = if arm == 0 { Side::Left } else { Side::Right };
+                    let order_ok =
+                        !self.task.spec().arm(side).rules.places_after_partner || self.info.placed[1 - arm];
                     if near && yaw_ok && order_ok {
                         let yaw = self.world.scene().target_in_slot(slot).map_or(0.0, |t| t.yaw);
                         self.world.grant_place(object, crate::scene::pose_xyz_yaw(target.coords.into(), yaw));

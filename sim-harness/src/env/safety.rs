@@ -13,7 +13,9 @@
 use marc_controller::frames::ObstacleBox;
 use marc_controller::phase::Side;
 use marc_controller::safety::geometry::Capsule;
-use marc_controller::safety::{FilterConfig, FilterInput, Obstacle, SHIPPED_COLLISION_MODEL, SafetyFilter};
+use marc_controller::safety::{
+    AllowedContact, FilterConfig, FilterInput, Obstacle, SHIPPED_COLLISION_MODEL, SafetyFilter,
+};
 use marc_controller::stages::protect::obstacle_shape;
 use marc_controller::task::TaskId;
 use marc_controller::task::spec::Exchange;
@@ -91,6 +93,16 @@ impl TrainingFilter {
         qdot_ref: &[[f32; ARM_DOF]; 2],
         holding: [bool; 2],
     ) -> [[f32; ARM_DOF]; 2] {
+        // As in the controller: a gripper holding its object may touch the obstacles, and the
+        // exchange's contacts while the giver holds the object.
+        let mut allowed: Vec<AllowedContact> = (0u8..)
+            .zip(holding)
+            .filter(|&(_, h)| h)
+            .map(|(arm, _)| AllowedContact::gripper_on_obstacles(arm))
+            .collect();
+        if let Some(e) = self.exchange.filter(|e| e.active_while_holding(holding)) {
+            allowed.extend(e.allowed_contacts());
+        }
         let input = FilterInput {
             q: q.map(|a| a.map(|v| v as f32)),
             qdot_ref: *qdot_ref,
@@ -99,8 +111,7 @@ impl TrainingFilter {
             base_prev: [0.0; 3],
             obstacles: &self.obstacles,
             held: [0, 1].map(|a| if holding[a] { self.held[a] } else { None }),
-            gripper_touches_obstacles: holding,
-            hand_over: self.exchange.is_some_and(|e| e.active_while_holding(holding)),
+            allowed: &allowed,
             // Training knows no phases: both arms weigh the same (the controller gives an arm
             // letting go of, or parked beside, its object priority).
             arm_weight: [1.0; 2],
