@@ -252,7 +252,11 @@ fn place_line(
         Upright::SmallestTurn => (upright_turn(&r_obj), None),
         Upright::NearerWayUp | Upright::GripperDown => {
             let flipped_first = if style.upright == Upright::GripperDown {
-                let axis = tip.rotation.matrix().column(2).into_owned();
+                // The gripper axis (rotation's z column), read entry by entry: `into_owned` of
+                // the column view kept a length check (a panic path) in this function at
+                // opt-level "s", which the `panic_never` image refuses to link.
+                let r = tip.rotation.matrix();
+                let axis = Vector3::new(r.m13, r.m23, r.m33);
                 let down = |u: &Rotation3<f32>| (u * r_obj.inverse() * axis).z;
                 down(&plain) > down(&flipped)
             } else {
