@@ -13,6 +13,7 @@
 //! - `marc train`: multi-agent PPO on a task (progress line, CSV log, checkpoints, resume,
 //!   Ctrl-C, learning curves); `marc curves`: the learning-curve PNG of an existing log.
 //! - `marc eval`: the controller in the loop against the harness: the paper's Table 3.
+//! - `marc trace`: one episode of that loop, one row per control cycle (CSV or JSON lines).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -55,6 +56,8 @@ enum Command {
     Curves(commands::train::CurvesArgs),
     /// Evaluate bundles with the controller in the loop (the paper's Table 3).
     Eval(commands::eval::EvalArgs),
+    /// Trace one controller-in-the-loop episode: one row per control cycle (CSV or JSON lines).
+    Trace(commands::trace::TraceArgs),
 }
 
 fn main() -> ExitCode {
@@ -70,6 +73,7 @@ fn main() -> ExitCode {
         Command::Train(args) => commands::train::run(&args),
         Command::Curves(args) => commands::train::curves(&args),
         Command::Eval(args) => commands::eval::run(&args),
+        Command::Trace(args) => commands::trace::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -164,3 +164,242 @@ fn eval_renders_pictures_of_the_first_episode() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `marc trace` with `args`: its exit code, standard output and standard error.
+fn marc_code(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_marc")).args(args).output().expect("run marc");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Task 1, kinematic, the shipped bundle, 1 s of the episode of seed 1,000,000.
+const TRACE: [&str; 9] =
+    ["trace", "--task", "bolt-pick-place", "--seed", "1000000", "--mode", "kinematic", "--max-time", "1"];
+
+const PHASES: [&str; 12] = [
+    "approach",
+    "grasp",
+    "transport",
+    "place",
+    "release",
+    "hand-over",
+    "receive",
+    "await-lift",
+    "lift",
+    "done",
+    "hold",
+    "retreat",
+];
+
+/// The outcome line's JSON.
+fn outcome_of(line: &str) -> serde_json::Value {
+    let v: serde_json::Value = serde_json::from_str(line).expect("outcome JSON");
+    assert!(v["cycles"].is_u64() && v["command_hash"].is_string(), "{v}");
+    v
+}
+
+#[test]
+fn trace_writes_one_csv_row_per_cycle_the_same_bytes_every_run_and_eval_hashes_the_same_commands() {
+    let (ok, csv, err) = marc(&TRACE);
+    assert!(ok, "{err}");
+    let (ok, again, err) = marc(&TRACE);
+    assert!(ok, "{err}");
+    assert!(csv == again, "two runs of the same trace differ");
+
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    for column in [
+        "cycle",
+        "time_s",
+        "phase_l",
+        "phase_r",
+        "faults",
+        "fault_names",
+        "policy_step",
+        "filter_outcome",
+        "intervened",
+        "active_constraints",
+        "iterations",
+        "smallest_distance_m",
+        "q_target_l1",
+        "q_target_r7",
+        "gripper_closed_l",
+        "gripper_closed_r",
+        "tip_l_x",
+        "tip_r_z",
+        "obj0_x",
+        "obj1_z",
+        "target1_z",
+        "holds_obj_l",
+        "self_pairs",
+        "frame_q_r7",
+        "frame_obj1_qw",
+    ] {
+        assert!(header.contains(&column), "no column {column} in {header:?}");
+    }
+    let at = |name: &str| header.iter().position(|c| *c == name).expect("column");
+    let (rows, rest): (Vec<&str>, Vec<&str>) = lines.partition(|l| !l.starts_with('#'));
+    assert_eq!(rest.len(), 1, "one outcome line at the end: {rest:?}");
+    assert!(csv.lines().last().is_some_and(|l| l.starts_with("# outcome ")));
+    let outcome = outcome_of(rest[0].trim_start_matches("# outcome "));
+    // 1 s of 10 ms cycles: the task is not done by then, so the episode ran them all.
+    assert_eq!(rows.len(), 100);
+    assert_eq!(outcome["cycles"], 100);
+    assert_eq!(outcome["filter"], true);
+    let mut policy_steps = 0;
+    for (k, row) in rows.iter().enumerate() {
+        let cells: Vec<&str> = row.split(',').collect();
+        assert_eq!(cells.len(), header.len(), "row {k}: {row}");
+        assert_eq!(cells[at("cycle")], (k + 1).to_string());
+        let t: f64 = cells[at("time_s")].parse().expect("time");
+        assert!((t - 0.01 * (k + 1) as f64).abs() < 1e-6, "row {k}: t = {t}");
+        for side in ["phase_l", "phase_r"] {
+            assert!(PHASES.contains(&cells[at(side)]), "row {k}: {side} {}", cells[at(side)]);
+        }
+        assert!(
+            ["solved", "max-iterations", "infeasible", "non-finite-input", "not-run"]
+                .contains(&cells[at("filter_outcome")]),
+            "row {k}: {row}"
+        );
+        policy_steps += usize::from(cells[at("policy_step")] == "true");
+        for c in ["q_target_l1", "tip_l_x", "obj0_z", "frame_q_l1"] {
+            assert!(cells[at(c)].parse::<f64>().is_ok_and(f64::is_finite), "row {k}: {c} {}", cells[at(c)]);
+        }
+    }
+    // The policies run at the decision rate (0.1 s), not every cycle.
+    assert!((5..=20).contains(&policy_steps), "{policy_steps} policy steps in 1 s");
+
+    // `marc eval` of the same episode commanded the same bits.
+    let json = std::env::temp_dir().join(format!("marc-cli-trace-eval-{}.json", std::process::id()));
+    let j = json.to_str().expect("utf-8 path");
+    let eval = [
+        "eval",
+        "--task",
+        "bolt-pick-place",
+        "--episodes",
+        "1",
+        "--seed",
+        "1000000",
+        "--mode",
+        "kinematic",
+        "--max-time",
+        "1",
+        "--json",
+        j,
+    ];
+    let (ok, _, err) = marc(&eval);
+    assert!(ok, "{err}");
+    let table: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("eval json")).expect("eval JSON");
+    assert_eq!(table[0]["command_hash"], outcome["command_hash"]);
+    let _ = std::fs::remove_file(&json);
+}
+
+#[test]
+fn trace_as_json_lines_holds_the_csv_rows() {
+    let mut args = TRACE.to_vec();
+    args.push("--no-filter");
+    let (ok, csv, err) = marc(&args);
+    assert!(ok, "{err}");
+    let out = std::env::temp_dir().join(format!("marc-cli-trace-{}.jsonl", std::process::id()));
+    let path = out.to_str().expect("utf-8 path");
+    args.extend(["--format", "jsonl", "--out", path]);
+    let (ok, stdout, err) = marc(&args);
+    assert!(ok, "{err}");
+    assert!(
+        stdout.starts_with(&format!("wrote 100 cycles of bolt-pick-place, seed 1000000, to {path}")),
+        "{stdout}"
+    );
+    let text = std::fs::read_to_string(&out).expect("trace written");
+    let _ = std::fs::remove_file(&out);
+    let objects: Vec<serde_json::Value> =
+        text.lines().map(|l| serde_json::from_str(l).expect("a JSON object a line")).collect();
+    let mut csv_lines = csv.lines();
+    let header: Vec<&str> = csv_lines.next().expect("header").split(',').collect();
+    let rows: Vec<&str> = csv_lines.filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(objects.len(), rows.len() + 1);
+    for (object, row) in objects.iter().zip(&rows) {
+        let map = object.as_object().expect("an object");
+        let mut keys: Vec<&str> = map.keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        let mut sorted = header.clone();
+        sorted.sort_unstable();
+        assert_eq!(keys, sorted, "the same columns");
+        for (name, cell) in header.iter().zip(row.split(',')) {
+            let v = &map[*name];
+            let same = match v {
+                serde_json::Value::String(s) => s == cell,
+                serde_json::Value::Null => cell.is_empty() || cell == "inf",
+                serde_json::Value::Number(n) => n.as_f64() == cell.parse::<f64>().ok(),
+                serde_json::Value::Bool(b) => cell.parse::<bool>().ok() == Some(*b),
+                other => panic!("{name}: an unexpected JSON value {other}"),
+            };
+            assert!(same, "{name}: {v} in JSON, {cell:?} in CSV");
+        }
+    }
+    let outcome = &objects.last().expect("outcome line")["outcome"];
+    let csv_outcome = outcome_of(csv.lines().last().expect("outcome").trim_start_matches("# outcome "));
+    assert_eq!(outcome, &csv_outcome);
+    assert_eq!(outcome["filter"], false);
+}
+
+#[test]
+fn trace_refuses_bad_input_with_a_clear_message() {
+    let task1 =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("policy-export/bundles/bolt-pick-place.bundle");
+    let dir = std::env::temp_dir().join(format!("marc-cli-trace-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let garbage = dir.join("garbage.bundle");
+    std::fs::write(&garbage, b"not a bundle at all").expect("write");
+    let t1 = task1.to_str().expect("utf-8 path");
+    let g = garbage.to_str().expect("utf-8 path");
+    let cases: [(&[&str], String); 6] = [
+        (&["trace", "--task", "juggling"], "unknown task \"juggling\"".into()),
+        (&["trace", "--task", "beam-plate", "--mode", "wobbly"], "unknown mode \"wobbly\"".into()),
+        (
+            &["trace", "--task", "beam-plate", "--format", "xml"],
+            "unknown format \"xml\" (csv or jsonl)".into(),
+        ),
+        (
+            &["trace", "--task", "beam-plate", "--bundle", t1],
+            format!("{t1} is a bundle for bolt-pick-place, not beam-plate"),
+        ),
+        (&["trace", "--task", "beam-plate", "--bundle", g], format!("error: {g}: ")),
+        (
+            &[
+                "trace",
+                "--task",
+                "bolt-pick-place",
+                "--max-time",
+                "0.1",
+                "--out",
+                "/nonexistent/dir/trace.csv",
+            ],
+            "error: /nonexistent/dir/trace.csv: No such file or directory".into(),
+        ),
+    ];
+    for (args, message) in cases {
+        let (code, stdout, stderr) = marc_code(args);
+        assert_eq!(code, Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains(&message), "{args:?}: {stderr}");
+        assert!(stdout.is_empty(), "{args:?}: {stdout}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn trace_of_task_4_shows_the_base_closing_in_on_the_handles() {
+    let args = ["trace", "--task", "box-transport", "--mode", "kinematic", "--max-time", "3"];
+    let (ok, csv, err) = marc(&args);
+    assert!(ok, "{err}");
+    let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let at = header.iter().position(|c| *c == "box_closing").expect("a box_closing column for task 4");
+    let closing: Vec<bool> = lines.map(|l| l.split(',').nth(at) == Some("true")).collect();
+    assert_eq!(closing.len(), 300);
+    // The policy drives the base first; the controller closes in on the handles later.
+    assert!(!closing[0] && closing.iter().any(|&c| c), "closing in at cycles {closing:?}");
+}

@@ -156,15 +156,40 @@ pub fn run_episode(
 }
 
 /// [`run_episode`], showing `observe` the world before the first cycle (cycle 0) and after
-/// each one (its number, from 1), and once more at the end (pictures of an episode).
+/// each one (its number, from 1): pictures of an episode.
 pub fn run_episode_observed(
     world: &mut World,
     controller: &mut Controller<'_>,
     max_s: f64,
     mut observe: impl FnMut(&World, u32),
 ) -> (EpisodeOutcome, ControllerStats) {
+    run_episode_traced(world, controller, max_s, |w, cycle| observe(w, cycle.map_or(0, |c| c.number)))
+}
+
+/// What one control cycle of [`run_episode_traced`] read and answered.
+#[derive(Clone, Copy)]
+pub struct TracedCycle<'a, 'b> {
+    /// The cycle's number, from 1 (the sensor frame's sequence number).
+    pub number: u32,
+    /// The sensor frame the controller read: the world at the start of the cycle.
+    pub frame: &'a SensorFrame,
+    /// The controller's answer to it.
+    pub command: &'a CommandFrame,
+    /// The controller after the cycle (its state beyond the command's status).
+    pub controller: &'a Controller<'b>,
+}
+
+/// [`run_episode`], showing `observe` the world before the first cycle (with `None`) and after
+/// each one, with the frame that cycle read and the command it answered (a trace of the
+/// episode). The loop of every controller-in-the-loop evaluation.
+pub fn run_episode_traced(
+    world: &mut World,
+    controller: &mut Controller<'_>,
+    max_s: f64,
+    mut observe: impl FnMut(&World, Option<&TracedCycle<'_, '_>>),
+) -> (EpisodeOutcome, ControllerStats) {
     controller.reset();
-    observe(world, 0);
+    observe(world, None);
     let mut monitor = Monitor::new(world);
     let mut stats = ControllerStats::default();
     let periods = (max_s / CONTROL_DT_S).ceil() as u32;
@@ -183,7 +208,8 @@ pub fn run_episode_observed(
         world.set_command(world_command(&command));
         world.advance(CONTROL_DT_S);
         monitor.observe(world);
-        observe(world, k + 1);
+        let cycle = TracedCycle { number: k + 1, frame: &frame, command: &command, controller: &*controller };
+        observe(world, Some(&cycle));
         if monitor.finished(world) {
             break;
         }

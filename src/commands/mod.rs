@@ -5,4 +5,5 @@ pub mod export;
 pub mod kinematics;
 pub mod robot;
 pub mod sim;
+pub mod trace;
 pub mod train;

@@ -11,14 +11,14 @@ use marc_sim::picture::world_drawing;
 use marc_sim::render::{RenderOptions, render, write_png};
 use marc_sim::world::{CONTROL_DT_S, Fidelity};
 
-fn task_of(name: &str) -> Result<TaskId, String> {
+pub(crate) fn task_of(name: &str) -> Result<TaskId, String> {
     TaskId::from_name(name).ok_or_else(|| {
         let names: Vec<&str> = TaskId::ALL.iter().map(|t| t.name()).collect();
         format!("unknown task {name:?} (one of {})", names.join(", "))
     })
 }
 
-fn fidelity_of(name: &str) -> Result<Fidelity, String> {
+pub(crate) fn fidelity_of(name: &str) -> Result<Fidelity, String> {
     Fidelity::from_name(name).ok_or_else(|| format!("unknown mode {name:?} (kinematic or dynamic)"))
 }
 

@@ -519,9 +519,10 @@ impl TaskEnv {
                 if matches!(self.task, TaskId::BeamPlate | TaskId::BoltHandover) {
                     // Task 2 pays the alignment as a penalty, cos − 1 (see `rewards`): as a
                     // bonus it paid more for hovering aligned just out of the grant than for
-                    // doing the task (measured, `examples/beam_plate_probe.rs`: returns 1.01 /
-                    // 1.72 hovering against 0.42 / −0.27 for the whole task).
-                    // Task 3 likewise (measured, `examples/handover_probe.rs`, see `rewards`).
+                    // doing the task (measured with `tests/reward_ranking.rs`'s scripted
+                    // agents: returns 1.01 / 1.72 hovering against 0.42 / −0.27 for the whole
+                    // task).
+                    // Task 3 likewise (measured, `tests/reward_ranking.rs`, see `rewards`).
                     t.alignment -= 1.0;
                 }
             } else {

@@ -15,11 +15,13 @@
 //!   term but the grants is a penalty. As the paper's bonus (+0.1 per aligned step) it made
 //!   hovering aligned just outside the 0.10 m grant the best thing to do: the arm's part ends
 //!   at its placement (no more rewards), the bolt cannot be placed before the plate, and
-//!   carrying costs `d_T`. Measured with `examples/beam_plate_probe.rs` (20 seeds, 30 steps):
-//!   a scripted agent that hovers 0.12 m above the grasp points scored 1.01 / 1.72 (left /
-//!   right), one that does the whole task 0.42 / −0.27, and PPO found the hover (left
-//!   pick-up 0-4 %, returns 0.96 / 1.49 after 1.8 M steps). The shift is a constant −0.1 per
-//!   step before the pick, so it also pays for picking early. Task 1 keeps the bonus (its
+//!   carrying costs `d_T`. Measured with the scripted agents of `tests/reward_ranking.rs`
+//!   (20 seeds, 30 steps): a scripted agent that hovers 0.12 m above the grasp points scored
+//!   1.01 / 1.72 (left / right), one that does the whole task 0.42 / −0.27, and PPO found the
+//!   hover (left pick-up 0-4 %, returns 0.96 / 1.49 after 1.8 M steps). The shift is a
+//!   constant −0.1 per step before the pick, so it also pays for picking early: with it the
+//!   whole task scores −0.52 / −1.23 against −1.99 / −1.28 hovering (that test keeps the
+//!   ranking). Task 1 keeps the bonus (its
 //!   shipped policy was trained with it).
 //! - Task 3's `v_gl · v_gr` uses the left gripper's approach axis (palm→tip) and the right
 //!   gripper's reversed axis (tip→palm): grippers that face each other for the hand-over score
@@ -34,8 +36,9 @@
 //!   while the bolt is not in the left gripper yet, is to the hand-over point (afterwards to
 //!   its half of the bolt): the bolt on the left table is no place for it to go. As the
 //!   paper's bonuses (+0.1 per step each) they paid both arms more for holding the bolt out and
-//!   hovering than for the hand-over. Measured with `examples/handover_probe.rs` (20 seeds,
-//!   filter on, 50-step episodes; scripted joint increments of at most 6 cm a step): with the
+//!   hovering than for the hand-over. Measured with the scripted agents of
+//!   `tests/reward_ranking.rs` (20 seeds, dynamic world, filter on, 50-step episodes; scripted
+//!   joint increments of at most 6 cm a step; the test keeps the ranking below): with the
 //!   bonuses the right arm scored 0.15 waiting 0.16 m short of the bolt against −0.73 for the
 //!   whole task (receipt at step 17-19, placement at 25-27; 40 steps: −0.53 against −0.73),
 //!   and the left arm, picking and holding the bolt out, 2.81 while the right one hovered
