@@ -62,17 +62,34 @@ fn ik_command_reports_unreachable_targets() {
     assert!(err.contains("expected 7 joint values"), "{err}");
 }
 
+/// Width, height and RGB bytes of a PNG, decoded with the `png` crate.
+fn decode_png(bytes: &[u8]) -> (u32, u32, Vec<u8>) {
+    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes)).read_info().expect("PNG header");
+    let mut rgb = vec![0; reader.output_buffer_size().expect("size")];
+    let info = reader.next_frame(&mut rgb).expect("PNG pixels");
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    rgb.truncate(info.buffer_size());
+    (info.width, info.height, rgb)
+}
+
 #[test]
-fn render_writes_a_png_of_the_scene() {
+fn render_writes_a_png_of_the_scene_the_same_each_time() {
     let out = std::env::temp_dir().join(format!("marc-render-test-{}.png", std::process::id()));
     let path = out.to_str().expect("utf-8 temp path");
-    let (ok, stdout, stderr) =
-        marc(&["render", "--task", "box-transport", "--seed", "1", "--expert-steps", "5", "--out", path]);
+    let args = ["render", "--task", "box-transport", "--seed", "1", "--expert-steps", "5", "--out", path];
+    let (ok, stdout, stderr) = marc(&args);
     assert!(ok, "{stderr}");
     assert!(stdout.contains("t = 0.5 s"), "{stdout}");
     let bytes = std::fs::read(&out).expect("png written");
-    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
-    assert!(bytes.len() > 10_000, "a real picture, not an empty one: {} bytes", bytes.len());
+    let (w, h, rgb) = decode_png(&bytes);
+    assert!(stdout.contains(&format!("({w} x {h} px)")), "{stdout}");
+    assert_eq!((w, h), (1448, 536), "two 720 x 480 views under a title strip");
+    // A real picture: many colours (solids, their shades, text), not an empty background.
+    let colours: std::collections::BTreeSet<&[u8]> = rgb.chunks(3).collect();
+    assert!(colours.len() > 200, "{} colours", colours.len());
+    let (ok, _, stderr) = marc(&args);
+    assert!(ok, "{stderr}");
+    assert_eq!(std::fs::read(&out).expect("png written again"), bytes, "same scene, same bytes");
     let _ = std::fs::remove_file(&out);
 }
 
@@ -91,32 +108,18 @@ fn expert_prints_its_table() {
     assert!(stdout.contains("| bolt-pick-place | 100% |"), "{stdout}");
 }
 
-/// The number of images in a GIF, walking its blocks (header, global table, extensions and
-/// images with their sub-blocks) up to the trailer.
-fn gif_frames(b: &[u8]) -> usize {
-    let skip_sub_blocks = |mut at: usize| {
-        while b[at] != 0 {
-            at += 1 + usize::from(b[at]);
-        }
-        at + 1
-    };
-    let mut at = 13 + if b[10] & 0x80 != 0 { 3 * (2 << (b[10] & 7)) } else { 0 };
-    let mut images = 0;
-    loop {
-        match b[at] {
-            0x21 => at = skip_sub_blocks(at + 2),
-            0x2C => {
-                assert_eq!(b[at + 9] & 0x80, 0, "no local colour table");
-                images += 1;
-                at = skip_sub_blocks(at + 11);
-            }
-            0x3B => {
-                assert_eq!(at + 1, b.len(), "the trailer ends the file");
-                return images;
-            }
-            other => panic!("block 0x{other:02x} at {at}"),
-        }
+/// The size and the frames' delays (hundredths of a second) of a GIF, decoded with the `gif`
+/// crate.
+fn decode_gif(bytes: &[u8]) -> ((u16, u16), Vec<u16>) {
+    let mut decoder = gif::DecodeOptions::new().read_info(std::io::Cursor::new(bytes)).expect("GIF header");
+    assert_eq!(decoder.repeat(), gif::Repeat::Infinite, "loops forever");
+    let size = (decoder.width(), decoder.height());
+    let mut delays = Vec::new();
+    while let Some(frame) = decoder.read_next_frame().expect("GIF frame") {
+        assert_eq!((frame.width, frame.height), size, "every frame covers the picture");
+        delays.push(frame.delay);
     }
+    (size, delays)
 }
 
 #[test]
@@ -143,17 +146,20 @@ fn eval_renders_pictures_of_the_first_episode() {
     let pictures: Vec<_> = files.iter().filter(|p| p.extension().is_some_and(|e| e == "png")).collect();
     assert!(!pictures.is_empty(), "{out}");
     for p in &pictures {
-        let bytes = std::fs::read(p).expect("picture");
-        assert_eq!(bytes.get(..4), Some(&b"\x89PNG"[..]), "{p:?}");
+        let (w, h, _) = decode_png(&std::fs::read(p).expect("picture"));
+        assert_eq!((w, h), (1448, 536), "{p:?}");
     }
     // The animation of them, next to them: the pictures and the episode's last state.
     let gif_path = dir.join("bolt-pick-place.gif");
     assert_eq!(files.len(), pictures.len() + 1, "{files:?}");
     let gif = std::fs::read(&gif_path).expect("animation");
-    assert_eq!(gif.get(..6), Some(&b"GIF89a"[..]));
-    assert_eq!(gif.last(), Some(&0x3B));
-    let frames = gif_frames(&gif);
+    let (size, delays) = decode_gif(&gif);
+    assert_eq!(size, (1448, 536));
+    let frames = delays.len();
     assert!(frames == pictures.len() || frames == pictures.len() + 1, "{frames} frames");
+    // --render-every 2 s: 200 cs between pictures; the last frame is held 2 s longer.
+    assert!(delays[..frames - 1].iter().all(|&d| d <= 200), "{delays:?}");
+    assert!(delays.last().is_some_and(|&d| d >= 200), "{delays:?}");
     assert!(
         out.contains(&format!(
             "wrote {} pictures of bolt-pick-place, seed 1000000, to {d} and an animation of {frames} frames, {}",

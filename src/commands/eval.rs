@@ -11,7 +11,7 @@ use marc_controller::task::TaskId;
 use marc_sim::env::TaskEnv;
 use marc_sim::eval::{ControllerStats, run_episode_observed};
 use marc_sim::picture::world_drawing;
-use marc_sim::render::{GifWriter, Image, RenderOptions, gif_palette, render, write_png};
+use marc_sim::render::{GifWriter, Image, RenderOptions, render, write_png};
 use marc_sim::world::{CONTROL_DT_S, Fidelity, World};
 
 /// `marc eval`.
@@ -42,7 +42,7 @@ pub struct EvalArgs {
     /// one every --render-every seconds of simulated time, like the paper's Fig. 5-8, and an
     /// animated GIF of them, DIR/TASK.gif: in simulated time (the delay of a frame is the
     /// time to the next), the episode's last state added and held 2 s, looping forever;
-    /// colours mapped to a 256-colour palette of the scene's colours and their shades.
+    /// each frame's colours reduced to a 256-colour palette of its own (NeuQuant).
     #[arg(long)]
     render: Option<PathBuf>,
     /// Simulated time between two pictures of --render, s.
@@ -61,18 +61,16 @@ const GIF_HOLD_CS: u16 = 200;
 struct Animation {
     path: PathBuf,
     gif: GifWriter<BufWriter<File>>,
-    /// The last frame so far: its palette indices and control cycle.
-    pending: Option<(Vec<u8>, u32)>,
+    /// The last picture so far and its control cycle.
+    pending: Option<(Image, u32)>,
 }
 
 impl Animation {
-    /// Starts `path` with a palette for the scene of `world` (its colours do not change during
-    /// the episode) at the size of `first`.
-    fn create(path: &Path, world: &World, first: &Image, options: &RenderOptions) -> Result<Self, String> {
+    /// Starts `path` at the size of `first`.
+    fn create(path: &Path, first: &Image) -> Result<Self, String> {
         let fail = |e: std::io::Error| format!("{}: {e}", path.display());
-        let palette = gif_palette(&world_drawing(world, ""), options);
         let file = BufWriter::new(File::create(path).map_err(fail)?);
-        let gif = GifWriter::new(file, first.width, first.height, palette, 0).map_err(fail)?;
+        let gif = GifWriter::new(file, first.width, first.height).map_err(fail)?;
         Ok(Self { path: path.to_path_buf(), gif, pending: None })
     }
 
@@ -87,10 +85,9 @@ impl Animation {
         if self.pending.as_ref().is_some_and(|(_, c)| *c == cycle) {
             return Ok(());
         }
-        let indices = self.gif.quantise(image);
-        if let Some((previous, at)) = self.pending.replace((indices, cycle)) {
+        if let Some((previous, at)) = self.pending.replace((image.clone(), cycle)) {
             let delay = Self::delay_cs(cycle.saturating_sub(at));
-            self.gif.write_indexed(&previous, delay).map_err(|e| format!("{}: {e}", self.path.display()))?;
+            self.gif.write_frame(&previous, delay).map_err(|e| format!("{}: {e}", self.path.display()))?;
         }
         Ok(())
     }
@@ -105,7 +102,7 @@ impl Animation {
         let fail = |e: std::io::Error| format!("{}: {e}", self.path.display());
         if let Some((last, _)) = self.pending.take() {
             let delay = Self::delay_cs(every).saturating_add(GIF_HOLD_CS);
-            self.gif.write_indexed(&last, delay).map_err(fail)?;
+            self.gif.write_frame(&last, delay).map_err(fail)?;
         }
         let frames = self.gif.frames();
         self.gif.finish().map_err(fail)?;
@@ -181,11 +178,17 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
                 if !cycle.is_multiple_of(every) || failed.is_some() {
                     return;
                 }
-                let image = render(&world_drawing(world, &title(world)), &options);
+                let image = match render(&world_drawing(world, &title(world)), &options) {
+                    Ok(image) => image,
+                    Err(e) => {
+                        failed = Some(e.to_string());
+                        return;
+                    }
+                };
                 let path = dir.join(format!("{task}-seed{seed}-{cycle:05}.png"));
                 let gif = match animation.take() {
                     Some(a) => Ok(a),
-                    None => Animation::create(&dir.join(format!("{task}.gif")), world, &image, &options),
+                    None => Animation::create(&dir.join(format!("{task}.gif")), &image),
                 };
                 let written = write_png(&image, &path)
                     .map_err(|e| format!("{}: {e}", path.display()))
@@ -211,7 +214,9 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
                     let end = s.cycles as u32;
                     if a.last_cycle() != Some(end) {
                         let world = env.world();
-                        a.push(&render(&world_drawing(world, &title(world)), &options), end)?;
+                        let image = render(&world_drawing(world, &title(world)), &options)
+                            .map_err(|e| e.to_string())?;
+                        a.push(&image, end)?;
                     }
                     let path = a.path.clone();
                     let frames = a.finish(every)?;

@@ -56,7 +56,8 @@ pub fn render_scene(args: &RenderArgs) -> Result<(), String> {
         }
     }
     let title = format!("{task}, seed {}, t = {:.1} s ({})", args.seed, world.time_s(), args.mode);
-    let image = render(&world_drawing(world, &title), &RenderOptions::default());
+    let image =
+        render(&world_drawing(world, &title), &RenderOptions::default()).map_err(|e| e.to_string())?;
     write_png(&image, &args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     println!("wrote {} ({} x {} px): {title}", args.out.display(), image.width, image.height);
     Ok(())

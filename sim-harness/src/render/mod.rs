@@ -1,45 +1,65 @@
 //! Pictures of a scene for people: orthographic top and side views of shaded solids, collision
-//! outlines, markers and paths, written as PNG (what `marc render` produces).
+//! outlines, markers and paths, with axes in metres (what `marc render` and `marc eval --render`
+//! produce), and the training curves' line charts ([`curves`]).
 //!
 //! A [`Drawing`] is a list of [`Item`]s in the world frame (metres; x forward, y left, z up).
-//! [`render_view`] draws one [`View`]: it fits the scene's bounding box into the view with a
-//! margin, casts one orthographic ray per pixel against every solid analytically (box slabs,
-//! spheres, cylinders with caps, capsules as a cylinder and two spheres), keeps the nearest hit in
-//! a depth buffer and shades it with a fixed light (Lambert plus ambient) so shapes read as 3D.
-//! Solids get a dark rim where they stand in front of something else; then come collision
-//! outlines (silhouettes only, so the solid inside stays visible), segments and markers, all on
-//! top. A faint 0.1 m grid (stronger every metre) and a scale bar give the size.
-//! [`render`] puts the top and side views side by side under a title strip;
-//! [`encode_png`] / [`write_png`] turn an [`Image`] into a PNG without any dependency, and
-//! [`GifWriter`] / [`encode_gif`] (module [`gif`]) a sequence of them into an animated GIF89a
-//! (looping, a delay per frame, LZW of our own). GIF holds at most 256 colours and the shading
-//! blends, so frames are mapped to a fixed palette: [`gif_palette`] gives one per drawing that
-//! holds the flat colours (background, grid, text, outlines, markers, segments) exactly and
-//! each solid's colour in a ramp of its shades, so a shaded face is off by a few levels at
-//! most; every frame of an animation uses the one palette.
+//! Each view is a plotters chart whose two axes share one scale (px/m), fitted to the bounding
+//! box of every drawable item: plotters draws the axes, ticks, grid and text (with the DejaVu
+//! Sans subset shipped in `assets/fonts`), a ray caster of our own (module `raycast`) fills the
+//! plotting area with the solids, hidden surfaces removed exactly, shaded with a fixed light so
+//! shapes read as 3D, a dark rim where one stands in front of something else, and collision
+//! outlines (silhouettes only, so the solid inside stays visible); segments and markers come on
+//! top. [`render`] puts the top and side views side by side under a title strip;
+//! [`encode_png`] / [`write_png`] (the `png` crate) and [`GifWriter`] (the `gif` crate, an
+//! animated GIF with a NeuQuant palette per frame) write them.
 //!
-//! Rendering is deterministic (plain `f64` arithmetic, one thread, no clock) and never panics:
-//! items with non-finite or absurd poses or sizes are skipped, sizes and scales are clamped.
+//! Rendering is deterministic (plain `f64` arithmetic, one thread, no clock; the same input
+//! gives the same bytes) and never panics: items with non-finite or absurd poses or sizes are
+//! skipped, sizes and scales are clamped.
 
 pub mod curves;
+mod encode;
 mod font;
-pub mod gif;
-mod png;
-mod raster;
+mod raycast;
+mod scene;
 
 use marc_ik::Pose;
 use nalgebra::Point3;
 
 use crate::robot::Geometry;
 
-pub use gif::{GifWriter, Palette, encode_gif};
-pub use png::{encode_png, write_png};
+pub use encode::{GifWriter, encode_png, write_png};
 
 /// Largest image side produced or encoded, px: beyond it a picture stops being useful and its
 /// buffers (3 bytes a pixel plus a depth buffer) stop being small.
 pub const MAX_SIDE_PX: u32 = 4096;
-/// Smallest view side, px: below it there is no room for the margin and the scale bar.
-pub const MIN_VIEW_SIDE_PX: u32 = 32;
+/// Smallest view side, px: below it the axes' labels leave no room for the scene.
+pub const MIN_VIEW_SIDE_PX: u32 = 160;
+
+/// Why a picture could not be drawn: the drawing library's report (with an in-memory canvas
+/// and the shipped font, in practice never).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DrawError(String);
+
+impl DrawError {
+    pub(crate) fn new(message: String) -> Self {
+        Self(message)
+    }
+}
+
+impl std::fmt::Display for DrawError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "drawing failed: {}", self.0)
+    }
+}
+
+impl std::error::Error for DrawError {}
+
+impl<E: std::error::Error + Send + Sync> From<plotters::drawing::DrawingAreaErrorKind<E>> for DrawError {
+    fn from(e: plotters::drawing::DrawingAreaErrorKind<E>) -> Self {
+        Self(e.to_string())
+    }
+}
 
 /// An 8-bit sRGB colour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -93,7 +113,8 @@ pub enum Item {
 pub struct Drawing {
     /// What to draw.
     pub items: Vec<Item>,
-    /// Printed in the title strip; characters outside printable ASCII show as `?`.
+    /// Printed in the title strip; control characters show as `?`, characters the font lacks as
+    /// its empty box.
     pub title: String,
 }
 
@@ -109,7 +130,7 @@ pub struct RenderOptions {
     pub view_width_px: u32,
     /// Height of one view, px (clamped like the width).
     pub view_height_px: u32,
-    /// Background colour; grid, text and rims are derived from it so they contrast.
+    /// Background colour; grid, axes and text are derived from it so they contrast.
     pub background: Rgb,
 }
 
@@ -168,17 +189,6 @@ impl Image {
             p.copy_from_slice(&[color.0, color.1, color.2]);
         }
     }
-
-    /// Copies `other` into this image with its top-left corner at (`x`, `y`), clipped.
-    pub(crate) fn blit(&mut self, other: &Image, x: i64, y: i64) {
-        for oy in 0..other.height {
-            for ox in 0..other.width {
-                if let Some(c) = other.pixel(ox, oy) {
-                    self.set(x + i64::from(ox), y + i64::from(oy), c);
-                }
-            }
-        }
-    }
 }
 
 /// Which way a view looks. Both are orthographic and right-handed: image right is +x in both.
@@ -200,16 +210,15 @@ impl View {
     }
 }
 
-/// Draws one view of `drawing`, `view_width_px` × `view_height_px` (clamped).
+/// Draws one view of `drawing`, `view_width_px` × `view_height_px` (clamped), axes included.
 ///
 /// The view is centred on the bounding box of every drawable item, at
 /// `options.pixels_per_metre` or less so the box fits inside a margin. The scale is fitted to
 /// the box's extents in x, y and z together, so the top and side views of one drawing share it
-/// and line up in x. An empty drawing shows the 2 m cube around the origin. Draws a faint 0.1 m
-/// grid (a stronger line every metre; the ground z = 0 in the side view) and a scale bar
-/// (1 m when it fits, else the nearest 1-2-5 length).
-pub fn render_view(drawing: &Drawing, view: View, options: &RenderOptions) -> Image {
-    raster::render_view(drawing, view, options)
+/// and line up in x. An empty drawing shows the 2 m cube around the origin. The axes are in
+/// metres with round ticks and a grid; the side view marks the ground z = 0.
+pub fn render_view(drawing: &Drawing, view: View, options: &RenderOptions) -> Result<Image, DrawError> {
+    scene::render_view(drawing, view, options)
 }
 
 /// Draws the top and side views of `drawing` side by side under a title strip holding
@@ -217,18 +226,8 @@ pub fn render_view(drawing: &Drawing, view: View, options: &RenderOptions) -> Im
 ///
 /// The result is `2 × view width + gap` wide and `title strip + view height` high, never more
 /// than [`MAX_SIDE_PX`] a side (the views shrink to fit).
-pub fn render(drawing: &Drawing, options: &RenderOptions) -> Image {
-    raster::render(drawing, options)
-}
-
-/// A GIF palette for pictures of `drawing` drawn with `options`: the flat colours exactly
-/// (background and the greys derived from it, then outline, segment and marker colours in
-/// drawing order), then per solid colour (first-appearance order) an even ramp of its lit
-/// shades and a shorter one of its rim shades, sharing the rest of the 256 entries. Frames of
-/// the same scene (the same colours) map onto it closely; any other colour goes to its nearest
-/// entry. Depends only on the drawing's colours and the background.
-pub fn gif_palette(drawing: &Drawing, options: &RenderOptions) -> Palette {
-    raster::gif_palette(drawing, options)
+pub fn render(drawing: &Drawing, options: &RenderOptions) -> Result<Image, DrawError> {
+    scene::render(drawing, options)
 }
 
 #[cfg(test)]
@@ -250,6 +249,16 @@ mod tests {
 
     fn sphere(x: f64, y: f64, z: f64, color: Rgb) -> Item {
         solid(Geometry::Sphere { radius: 0.1 }, at(x, y, z), color)
+    }
+
+    fn view(drawing: &Drawing, view: View) -> (Image, scene::Frame) {
+        let options = RenderOptions::default();
+        let image = render_view(drawing, view, &options).expect("drawn");
+        (image, scene::view_frame(drawing, view, &options))
+    }
+
+    fn pixel(image: &Image, (x, y): (i64, i64)) -> Rgb {
+        image.pixel(x as u32, y as u32).expect("inside the picture")
     }
 
     /// Pixels whose colour is dominated by channel `c` (0 = R, 1 = G, 2 = B): the solid of that
@@ -280,6 +289,11 @@ mod tests {
         i32::from(p.0) > i32::from(p.1) + 60 && i32::from(p.0) > i32::from(p.2) + 60
     }
 
+    /// No colour: the background, the grid, the axes and the text are greys.
+    fn is_greyish(p: Rgb) -> bool {
+        p.0.abs_diff(p.1) <= 8 && p.1.abs_diff(p.2) <= 8
+    }
+
     /// A grey segment across the cube [-1, 1]³: pins the fitted view's centre on the origin.
     fn frame() -> Item {
         Item::Segment {
@@ -290,26 +304,27 @@ mod tests {
     }
 
     #[test]
-    fn top_view_shows_a_red_box_at_the_centre_and_background_far_away() {
-        let options = RenderOptions::default();
+    fn top_view_shows_a_red_box_at_the_centre_and_no_colour_far_away() {
         let drawing = Drawing {
             items: vec![solid(Geometry::Box { size: [0.4, 0.4, 0.4] }, at(0.0, 0.0, 0.0), RED)],
             title: String::new(),
         };
-        let image = render_view(&drawing, View::Top, &options);
+        let (image, frame) = view(&drawing, View::Top);
         assert_eq!((image.width, image.height), (720, 480));
-        assert!(is_reddish(image.pixel(360, 240).unwrap()), "{:?}", image.pixel(360, 240));
-        // The box is 120 px across at 300 px/m: 100 px off centre is still inside, 100 px past
+        let (cx, cy) = frame.pixel_of(&Point3::origin());
+        assert!(is_reddish(pixel(&image, (cx, cy))), "{:?}", pixel(&image, (cx, cy)));
+        // The box is 120 px across at 300 px/m: 50 px off centre is still inside, 100 px past
         // its edge is not.
-        assert!(is_reddish(image.pixel(360 + 50, 240 - 50).unwrap()));
-        assert!(!is_reddish(image.pixel(360 + 160, 240).unwrap()));
-        assert_eq!(image.pixel(3, 3), Some(options.background));
-        assert_eq!(image.pixel(715, 5), Some(options.background));
+        assert!(is_reddish(pixel(&image, (cx + 50, cy - 50))));
+        assert!(!is_reddish(pixel(&image, (cx + 160, cy))));
+        let (ox, oy) = frame.origin;
+        for corner in [(ox + 3, oy + 3), (ox + i64::from(frame.size.0) - 4, oy + 3), (3, 3), (715, 475)] {
+            assert!(is_greyish(pixel(&image, corner)), "{corner:?}: {:?}", pixel(&image, corner));
+        }
     }
 
     #[test]
     fn spheres_appear_where_the_axes_say() {
-        let options = RenderOptions::default();
         let drawing = Drawing {
             items: vec![
                 frame(),
@@ -319,26 +334,30 @@ mod tests {
             ],
             title: String::new(),
         };
-        let (cx, cy) = (360.0, 240.0);
+        let near = |(x, y): (f64, f64), (px, py): (i64, i64)| {
+            (x - px as f64).abs() < 3.0 && (y - py as f64).abs() < 3.0
+        };
         // Top: +x right of centre, +y above it, +z on the centre (seen from above).
-        let top = render_view(&drawing, View::Top, &options);
-        let (rx, ry) = centroid(&dominated_by(&top, 0));
-        assert!(rx > cx + 50.0 && (ry - cy).abs() < 10.0, "red at ({rx}, {ry})");
-        let (gx, gy) = centroid(&dominated_by(&top, 1));
-        assert!(gy < cy - 50.0 && (gx - cx).abs() < 10.0, "green at ({gx}, {gy})");
-        let (bx, by) = centroid(&dominated_by(&top, 2));
-        assert!((bx - cx).abs() < 10.0 && (by - cy).abs() < 10.0, "blue at ({bx}, {by})");
+        let (top, f) = view(&drawing, View::Top);
+        let red = centroid(&dominated_by(&top, 0));
+        assert!(near(red, f.pixel_of(&Point3::new(0.5, 0.0, 0.0))), "red at {red:?}");
+        let green = centroid(&dominated_by(&top, 1));
+        assert!(near(green, f.pixel_of(&Point3::new(0.0, 0.5, 0.0))), "green at {green:?}");
+        let blue = centroid(&dominated_by(&top, 2));
+        assert!(near(blue, f.pixel_of(&Point3::origin())), "blue at {blue:?}");
+        let (cx, cy) = f.pixel_of(&Point3::origin());
+        assert!(red.0 > cx as f64 + 60.0 && green.1 < cy as f64 - 60.0, "x right, y up");
         // Side: +x right of centre, +z above it.
-        let side = render_view(&drawing, View::Side, &options);
-        let (rx, ry) = centroid(&dominated_by(&side, 0));
-        assert!(rx > cx + 50.0 && (ry - cy).abs() < 10.0, "red at ({rx}, {ry})");
-        let (bx, by) = centroid(&dominated_by(&side, 2));
-        assert!(by < cy - 50.0 && (bx - cx).abs() < 10.0, "blue at ({bx}, {by})");
+        let (side, f) = view(&drawing, View::Side);
+        let red = centroid(&dominated_by(&side, 0));
+        assert!(near(red, f.pixel_of(&Point3::new(0.5, 0.0, 0.0))), "red at {red:?}");
+        let blue = centroid(&dominated_by(&side, 2));
+        assert!(near(blue, f.pixel_of(&Point3::new(0.0, 0.0, 0.5))), "blue at {blue:?}");
+        assert!(blue.1 < f.pixel_of(&Point3::origin()).1 as f64 - 60.0, "z up");
     }
 
     #[test]
     fn the_nearer_solid_hides_the_farther_one() {
-        let options = RenderOptions::default();
         let drawing = Drawing {
             items: vec![
                 // Drawn first but above: must win in the top view.
@@ -347,10 +366,10 @@ mod tests {
             ],
             title: String::new(),
         };
-        let top = render_view(&drawing, View::Top, &options);
-        assert!(is_reddish(top.pixel(360, 240).unwrap()));
+        let (top, f) = view(&drawing, View::Top);
+        assert!(is_reddish(pixel(&top, f.pixel_of(&Point3::origin()))));
         // In the side view the red box stands above the blue slab.
-        let side = render_view(&drawing, View::Side, &options);
+        let (side, _) = view(&drawing, View::Side);
         let (_, ry) = centroid(&dominated_by(&side, 0));
         let (_, by) = centroid(&dominated_by(&side, 2));
         assert!(ry < by - 50.0);
@@ -358,7 +377,6 @@ mod tests {
 
     #[test]
     fn outlines_show_the_silhouette_and_not_the_inside() {
-        let options = RenderOptions::default();
         let color = Rgb(250, 0, 250);
         let capsule = Item::Outline {
             geometry: Geometry::Capsule { radius: 0.2, length: 0.6 },
@@ -370,20 +388,27 @@ mod tests {
             color,
         };
         let drawing = Drawing { items: vec![capsule], title: String::new() };
-        let image = render_view(&drawing, View::Top, &options);
-        // Seen from above the capsule lies along x: 1.0 m long (300 px), 0.4 m wide (120 px).
-        assert_ne!(image.pixel(360, 240), Some(color));
-        let row: Vec<u32> = (0..720).filter(|&x| image.pixel(x, 240) == Some(color)).collect();
+        let (image, f) = view(&drawing, View::Top);
+        // Seen from above the capsule lies along x: 1.0 m long, 0.4 m wide.
+        let (cx, cy) = f.pixel_of(&Point3::origin());
+        assert_ne!(image.pixel(cx as u32, cy as u32), Some(color));
+        let (left, right) =
+            (f.pixel_of(&Point3::new(-0.5, 0.0, 0.0)).0, f.pixel_of(&Point3::new(0.5, 0.0, 0.0)).0);
+        let row: Vec<i64> = (0..720).filter(|&x| image.pixel(x as u32, cy as u32) == Some(color)).collect();
         assert!(row.len() >= 2 && row.len() <= 6, "{row:?}");
-        assert!(row.iter().all(|&x| x.abs_diff(210) <= 3 || x.abs_diff(510) <= 3), "{row:?}");
-        let column: Vec<u32> = (0..480).filter(|&y| image.pixel(360, y) == Some(color)).collect();
-        assert!(column.iter().all(|&y| y.abs_diff(180) <= 3 || y.abs_diff(300) <= 3), "{column:?}");
+        assert!(row.iter().all(|&x| x.abs_diff(left) <= 3 || x.abs_diff(right) <= 3), "{row:?}");
+        let (top, bottom) =
+            (f.pixel_of(&Point3::new(0.0, 0.2, 0.0)).1, f.pixel_of(&Point3::new(0.0, -0.2, 0.0)).1);
+        let column: Vec<i64> =
+            (0..480).filter(|&y| image.pixel(cx as u32, y as u32) == Some(color)).collect();
+        assert!(column.len() >= 2, "{column:?}");
+        assert!(column.iter().all(|&y| y.abs_diff(top) <= 3 || y.abs_diff(bottom) <= 3), "{column:?}");
     }
 
     #[test]
     fn markers_and_segments_draw_on_top() {
-        let options = RenderOptions::default();
         let yellow = Rgb(240, 220, 0);
+        let grey = Rgb(128, 128, 128);
         let drawing = Drawing {
             items: vec![
                 frame(),
@@ -392,26 +417,55 @@ mod tests {
             ],
             title: String::new(),
         };
-        let top = render_view(&drawing, View::Top, &options);
-        assert_eq!(top.pixel(360, 240), Some(yellow), "the marker's cross sits on the box");
-        assert_eq!(top.pixel(368, 240), Some(yellow), "its ring is 8 px out");
+        let (top, f) = view(&drawing, View::Top);
+        let (cx, cy) = f.pixel_of(&Point3::origin());
+        // Lines and rings are anti-aliased: a pixel within a few levels of the colour counts.
+        let close = |p: Option<Rgb>, c: Rgb| {
+            p.is_some_and(|p| {
+                u32::from(p.0.abs_diff(c.0)) + u32::from(p.1.abs_diff(c.1)) + u32::from(p.2.abs_diff(c.2))
+                    <= 30
+            })
+        };
+        let around = |(x, y): (i64, i64), r: i64, c: Rgb| {
+            (-r..=r).any(|dy| (-r..=r).any(|dx| close(top.pixel((x + dx) as u32, (y + dy) as u32), c)))
+        };
+        assert!(around((cx, cy), 1, yellow), "the marker's cross sits on the box");
+        // The ring's edge blends into its halo: yellow-ish is enough there.
+        let yellowish = |p: Option<Rgb>| p.is_some_and(|p| p.0 > 200 && p.1 > 180 && p.2 < 120);
+        let ring: Vec<i64> =
+            (cx + 3..cx + 12).filter(|&x| yellowish(top.pixel(x as u32, (cy - 5) as u32))).collect();
+        assert!(
+            !ring.is_empty() && ring.iter().all(|&x| (x - cx).abs() >= 5),
+            "its ring is about 8 px out: {ring:?}"
+        );
         // The frame's grey diagonal crosses the box too.
-        assert_eq!(top.pixel(360 + 60, 240 - 60), Some(Rgb(128, 128, 128)));
+        assert!(around(f.pixel_of(&Point3::new(0.2, 0.2, 0.0)), 1, grey));
+        assert!(is_reddish(pixel(&top, f.pixel_of(&Point3::new(0.2, -0.2, 0.0)))));
     }
 
     #[test]
-    fn an_empty_drawing_renders_the_background() {
+    fn an_empty_drawing_renders_axes_and_no_colour() {
         let options = RenderOptions::default();
         let drawing = Drawing::default();
-        for view in [View::Top, View::Side] {
-            let image = render_view(&drawing, view, &options);
+        for v in [View::Top, View::Side] {
+            let (image, f) = view(&drawing, v);
             assert_eq!((image.width, image.height), (720, 480));
-            // Only the background and the grid's and scale bar's greys: nothing coloured.
             let bg = options.background;
-            assert!(image.rgb.chunks(3).all(|p| p[0] <= bg.0 && p[0].abs_diff(p[1]) <= 8));
+            assert!(image.rgb.chunks(3).all(|p| p[0] <= bg.0 && is_greyish(Rgb(p[0], p[1], p[2]))));
             assert_eq!(image.pixel(1, 1), Some(bg));
+            // The axes and their labels: dark pixels left of and below the plotting area.
+            let dark = |x0: i64, x1: i64, y0: i64, y1: i64| {
+                (y0..y1)
+                    .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+                    .filter(|&p| pixel(&image, p).0 < 150)
+                    .count()
+            };
+            let (ox, oy) = f.origin;
+            let (pw, ph) = (i64::from(f.size.0), i64::from(f.size.1));
+            assert!(dark(0, ox, oy, oy + ph) > 100, "vertical axis labels");
+            assert!(dark(ox, ox + pw, oy + ph, 480) > 100, "x axis labels");
         }
-        let both = render(&drawing, &options);
+        let both = render(&drawing, &options).expect("drawn");
         assert_eq!(both.rgb.len(), 3 * both.width as usize * both.height as usize);
     }
 
@@ -419,16 +473,27 @@ mod tests {
     fn render_puts_the_views_side_by_side_under_a_title_strip() {
         let options = RenderOptions::default();
         let drawing = Drawing { items: vec![sphere(0.0, 0.0, 0.0, RED)], title: "demo".into() };
-        let both = render(&drawing, &options);
-        assert_eq!(both.width, 2 * 720 + raster::VIEW_GAP_PX);
-        assert_eq!(both.height, raster::TITLE_STRIP_PX + 480);
-        let top = render_view(&drawing, View::Top, &options);
-        let side = render_view(&drawing, View::Side, &options);
-        let y0 = raster::TITLE_STRIP_PX;
-        for (x, y) in [(0, 0), (360, 240), (700, 470)] {
-            assert_eq!(both.pixel(x, y0 + y), top.pixel(x, y));
-            assert_eq!(both.pixel(720 + raster::VIEW_GAP_PX + x, y0 + y), side.pixel(x, y));
+        let both = render(&drawing, &options).expect("drawn");
+        assert_eq!(both.width, 2 * 720 + scene::VIEW_GAP_PX);
+        assert_eq!(both.height, scene::TITLE_STRIP_PX + 480);
+        let (top, _) = view(&drawing, View::Top);
+        let (side, _) = view(&drawing, View::Side);
+        let y0 = scene::TITLE_STRIP_PX;
+        // Each view is the single view, pixel for pixel.
+        for y in 0..480 {
+            for x in 0..720 {
+                assert_eq!(both.pixel(x, y0 + y), top.pixel(x, y), "top ({x}, {y})");
+                assert_eq!(
+                    both.pixel(720 + scene::VIEW_GAP_PX + x, y0 + y),
+                    side.pixel(x, y),
+                    "side ({x}, {y})"
+                );
+            }
         }
+        let frames = scene::render_frames(&drawing, &options);
+        let red = centroid(&dominated_by(&both, 0));
+        let at = frames[0].pixel_of(&Point3::origin());
+        assert!((red.0 - at.0 as f64).abs() < 400.0, "both views show the sphere: {red:?}");
         // The title strip carries text: some pixels there differ from the background.
         let strip_marked =
             (0..y0).any(|y| (0..both.width).any(|x| both.pixel(x, y) != Some(options.background)));
@@ -446,12 +511,14 @@ mod tests {
                     pose: at(0.0, 0.0, 0.7),
                     color: BLUE,
                 },
+                Item::Marker { at: Point3::new(0.3, 0.0, 0.2), color: GREEN, radius_px: 6 },
             ],
             title: "same".into(),
         };
         let options = RenderOptions::default();
-        assert_eq!(render(&drawing, &options), render(&drawing, &options));
-        assert_eq!(encode_png(&render(&drawing, &options)), encode_png(&render(&drawing, &options)));
+        let (a, b) = (render(&drawing, &options).unwrap(), render(&drawing, &options).unwrap());
+        assert_eq!(a, b);
+        assert_eq!(encode_png(&a).unwrap(), encode_png(&b).unwrap());
     }
 
     #[test]
@@ -481,7 +548,7 @@ mod tests {
         };
         let empty = Drawing { items: Vec::new(), title: "bad".into() };
         // Every item is skipped, so the picture is that of the empty drawing.
-        assert_eq!(render(&drawing, &options), render(&empty, &options));
+        assert_eq!(render(&drawing, &options).unwrap(), render(&empty, &options).unwrap());
     }
 
     #[test]
@@ -514,10 +581,10 @@ mod tests {
                 view_height_px: h,
                 ..Default::default()
             };
-            let image = render(&drawing, &options);
+            let image = render(&drawing, &options).expect("drawn");
             assert!(image.width <= MAX_SIDE_PX && image.height <= MAX_SIDE_PX);
             assert_eq!(image.rgb.len(), 3 * image.width as usize * image.height as usize);
-            let view = render_view(&drawing, View::Side, &options);
+            let view = render_view(&drawing, View::Side, &options).expect("drawn");
             assert!(view.width >= MIN_VIEW_SIDE_PX && view.width <= MAX_SIDE_PX);
         }
     }
@@ -603,7 +670,7 @@ mod tests {
         items.push(Item::Marker { at: target, color: Rgb(220, 0, 120), radius_px: 7 });
         let drawing = Drawing { items, title: "demo: brick pick, seed 0 - 0.1 m grid".into() };
         let path = std::env::temp_dir().join("render_demo.png");
-        write_png(&render(&drawing, &RenderOptions::default()), &path).unwrap();
+        write_png(&render(&drawing, &RenderOptions::default()).unwrap(), &path).unwrap();
         println!("wrote {}", path.display());
     }
 }

@@ -4,16 +4,15 @@
 
 use marc_controller::task::AgentRole;
 
-use crate::render::Image;
-use crate::render::curves::{Series, line_chart};
-use crate::render::{MAX_SIDE_PX, Rgb};
+use crate::render::curves::{Legend, Panel, Series, line_charts};
+use crate::render::{Image, Rgb};
 
 /// Colours per agent (left, right, wheels) and a lighter one for the placement rates.
 const COLORS: [Rgb; 3] = [Rgb(31, 119, 180), Rgb(214, 39, 40), Rgb(44, 160, 44)];
 const LIGHT: [Rgb; 2] = [Rgb(140, 190, 230), Rgb(240, 150, 150)];
 
-/// The two charts for `agents` (the task's roles, in bundle order) from the text of a log.
-/// A line that is not a data row of the expected columns is an error naming it.
+/// The two charts for `agents` (the task's roles, in bundle order) from the text of a log,
+/// 900 × 720 px. A line that is not a data row of the expected columns is an error naming it.
 pub fn learning_curves(log: &str, agents: &[AgentRole]) -> Result<Image, String> {
     let mut rows: Vec<[f64; 11]> = Vec::new();
     for (n, line) in log.lines().enumerate().skip(1) {
@@ -48,14 +47,26 @@ pub fn learning_curves(log: &str, agents: &[AgentRole]) -> Result<Image, String>
         rates.push(Series { label: format!("pick-up {name}"), color: COLORS[arm], points: column(7 + arm) });
         rates.push(Series { label: format!("placement {name}"), color: LIGHT[arm], points: column(9 + arm) });
     }
-    let (w, h) = (900u32, 360u32);
-    let top = line_chart("mean episode return per agent", "environment steps", &returns, w, h);
-    let bottom =
-        line_chart("pick-up and placement rate per arm (training)", "environment steps", &rates, w, h);
-    let mut image = Image::new(w, (2 * h).min(MAX_SIDE_PX), Rgb(255, 255, 255));
-    image.blit(&top, 0, 0);
-    image.blit(&bottom, 0, i64::from(h));
-    Ok(image)
+    let steps = "environment steps".to_string();
+    let panels = [
+        Panel {
+            title: "mean episode return per agent".into(),
+            x_label: steps.clone(),
+            y_label: "return".into(),
+            y_range: None,
+            legend: Legend::LowerRight,
+            series: returns,
+        },
+        Panel {
+            title: "pick-up and placement rate per arm (training)".into(),
+            x_label: steps,
+            y_label: "rate".into(),
+            y_range: Some((0.0, 1.0)),
+            legend: Legend::UpperLeft,
+            series: rates,
+        },
+    ];
+    line_charts(&panels, 900, 360).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

@@ -1,6 +1,9 @@
-//! The rasteriser behind [`super::render_view`] and [`super::render`]: orthographic ray casting
-//! per pixel with a depth buffer, rims, silhouette outlines, lines, markers, the grid, the scale
-//! bar and bitmap text.
+//! The solids of a view, by orthographic ray casting: one ray per pixel against every solid
+//! analytically (box slabs, spheres, cylinders with caps, capsules as a cylinder and two
+//! spheres), the nearest hit kept in a depth buffer and shaded with a fixed light (Lambert plus
+//! ambient), a dark rim where a solid stands in front of something else, and collision outlines
+//! as the silhouette of their coverage. No 2D drawing crate removes hidden surfaces of
+//! interpenetrating solids exactly; this does, in about 400 lines.
 //!
 //! Every item is first validated into a [`Prim`] (finite, bounded pose and positive size) or
 //! dropped, so nothing below meets a NaN: all the arithmetic after that works on numbers below
@@ -9,17 +12,9 @@
 use marc_ik::Pose;
 use nalgebra::{Matrix3, Vector3};
 
-use super::font::{self, ADVANCE, GLYPH_H, GLYPH_W, LINE_H};
-use super::gif::{MAX_COLORS, Palette};
-use super::{Drawing, Image, Item, MAX_SIDE_PX, MIN_VIEW_SIDE_PX, RenderOptions, Rgb, View};
+use super::{Image, Item, RenderOptions, Rgb, View};
 use crate::robot::Geometry;
 
-/// Gap between the two views in [`render`], px.
-pub(crate) const VIEW_GAP_PX: u32 = 8;
-/// Height of [`render`]'s title strip (two lines of text at scale 2 and a rule), px.
-pub(crate) const TITLE_STRIP_PX: u32 = 52;
-/// Largest margin kept free around the fitted scene, px (room for the scale bar and markers).
-const MARGIN_PX: f64 = 40.0;
 /// Largest coordinate or size magnitude drawn, m: beyond it an item is skipped, so one stray
 /// value cannot shrink the whole scene to a dot (10 km is far outside any construction site).
 const MAX_COORD_M: f64 = 1.0e4;
@@ -28,7 +23,7 @@ const MAX_ROTATION_ENTRY: f64 = 1.5;
 /// Smallest scale, px/m: a floor for the fit, which cannot go lower with coordinates bounded.
 const MIN_PIXELS_PER_METRE: f64 = 1.0e-6;
 /// Largest scale, px/m (0.01 mm a pixel): keeps pixel coordinates of any accepted point, at
-/// most 1e9 px, far inside `i64` and grid loops short.
+/// most 1e9 px, far inside `i64`.
 const MAX_PIXELS_PER_METRE: f64 = 1.0e5;
 /// Smallest extent the fit divides by, m (a single point would otherwise ask for infinite zoom).
 const MIN_EXTENT_M: f64 = 1.0e-3;
@@ -40,28 +35,11 @@ const RIM_SHADE: f64 = 0.55;
 const RIM_DEPTH_M: f64 = 1.0e-3;
 /// Below this a direction component counts as parallel to a slab (dimensionless).
 const PARALLEL_EPS: f64 = 1.0e-12;
-/// Grid lines closer than this are not drawn, px (they would fill the view).
-const MIN_GRID_SPACING_PX: f64 = 4.0;
-/// Metre lines get coordinate labels only this far apart or more, px (else they would collide).
-const MIN_LABELLED_METRE_PX: f64 = 40.0;
-/// Thickness of segments, px.
-const SEGMENT_PX: i64 = 2;
 /// Largest marker ring radius, px.
 const MAX_MARKER_PX: u32 = 256;
 
-/// Clamps a requested view side to what the renderer produces.
-fn clamp_side(px: u32, max: u32) -> u32 {
-    px.clamp(MIN_VIEW_SIDE_PX, max.max(MIN_VIEW_SIDE_PX))
-}
-
-/// Margin around the fitted scene in a `width` × `height` px view, px: [`MARGIN_PX`], or an
-/// eighth of the smaller side in a small view.
-fn margin_for(width: u32, height: u32) -> f64 {
-    (f64::from(width.min(height)) / 8.0).min(MARGIN_PX)
-}
-
 /// Linear blend from `a` (t = 0) to `b` (t = 1).
-fn blend(a: Rgb, b: Rgb, t: f64) -> Rgb {
+pub(crate) fn blend(a: Rgb, b: Rgb, t: f64) -> Rgb {
     let mix =
         |x: u8, y: u8| (f64::from(x) + (f64::from(y) - f64::from(x)) * t).round().clamp(0.0, 255.0) as u8;
     Rgb(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
@@ -70,13 +48,6 @@ fn blend(a: Rgb, b: Rgb, t: f64) -> Rgb {
 /// `c` scaled by `f` (0 = black, 1 = `c`).
 fn scaled(c: Rgb, f: f64) -> Rgb {
     blend(Rgb(0, 0, 0), c, f.clamp(0.0, 1.0))
-}
-
-/// Text and line colour that contrasts with `background`.
-fn ink_for(background: Rgb) -> Rgb {
-    let luma =
-        0.299 * f64::from(background.0) + 0.587 * f64::from(background.1) + 0.114 * f64::from(background.2);
-    if luma > 128.0 { Rgb(40, 40, 40) } else { Rgb(225, 225, 225) }
 }
 
 /// A validated primitive shape in its own frame (half sizes, m).
@@ -243,7 +214,7 @@ fn hit_cylinder(o: &Vector3<f64>, d: &Vector3<f64>, radius: f64, half: f64) -> O
 
 /// A validated shape placed in the world.
 #[derive(Clone, Copy, Debug)]
-struct Placed {
+pub(crate) struct Placed {
     shape: Shape,
     rotation: Matrix3<f64>,
     translation: Vector3<f64>,
@@ -269,7 +240,7 @@ impl Placed {
 
 /// A drawable item after validation.
 #[derive(Clone, Copy, Debug)]
-enum Prim {
+pub(crate) enum Prim {
     Solid(Placed, Rgb),
     Outline(Placed, Rgb),
     Marker(Vector3<f64>, Rgb, u32),
@@ -282,7 +253,7 @@ fn point(p: &nalgebra::Point3<f64>) -> Option<Vector3<f64>> {
 }
 
 impl Prim {
-    fn of(item: &Item) -> Option<Self> {
+    pub(crate) fn of(item: &Item) -> Option<Self> {
         match item {
             Item::Solid { geometry, pose, color } => Some(Self::Solid(Placed::new(geometry, pose)?, *color)),
             Item::Outline { geometry, pose, color } => {
@@ -307,7 +278,7 @@ impl Prim {
 /// An orthographic camera: world point → continuous pixel coordinates (pixel (x, y) covers
 /// [x, x + 1) × [y, y + 1), its centre at + 0.5).
 #[derive(Clone, Copy, Debug)]
-struct Camera {
+pub(crate) struct Camera {
     /// World directions of image right, image up and the viewing direction (unit).
     right: Vector3<f64>,
     up: Vector3<f64>,
@@ -321,7 +292,7 @@ struct Camera {
 }
 
 impl Camera {
-    fn new(view: View, centre: Vector3<f64>, scale: f64, width: u32, height: u32) -> Self {
+    pub(crate) fn new(view: View, centre: Vector3<f64>, scale: f64, width: u32, height: u32) -> Self {
         // Both right-handed: right = dir × up.
         let (right, up, dir) = match view {
             View::Top => (Vector3::x(), Vector3::y(), -Vector3::z()),
@@ -330,29 +301,19 @@ impl Camera {
         Self { right, up, dir, centre, scale, centre_px: (f64::from(width) * 0.5, f64::from(height) * 0.5) }
     }
 
-    fn project(&self, p: &Vector3<f64>) -> (f64, f64) {
+    pub(crate) fn project(&self, p: &Vector3<f64>) -> (f64, f64) {
         let q = p - self.centre;
         (self.centre_px.0 + q.dot(&self.right) * self.scale, self.centre_px.1 - q.dot(&self.up) * self.scale)
     }
 
     /// The world coordinate along `right` at continuous image column `x`, m.
-    fn right_at(&self, x: f64) -> f64 {
+    pub(crate) fn right_at(&self, x: f64) -> f64 {
         self.centre.dot(&self.right) + (x - self.centre_px.0) / self.scale
     }
 
     /// The world coordinate along `up` at continuous image row `y`, m.
-    fn up_at(&self, y: f64) -> f64 {
+    pub(crate) fn up_at(&self, y: f64) -> f64 {
         self.centre.dot(&self.up) - (y - self.centre_px.1) / self.scale
-    }
-
-    /// Continuous column of world coordinate `s` along `right`.
-    fn column_of(&self, s: f64) -> f64 {
-        self.centre_px.0 + (s - self.centre.dot(&self.right)) * self.scale
-    }
-
-    /// Continuous row of world coordinate `t` along `up`.
-    fn row_of(&self, t: f64) -> f64 {
-        self.centre_px.1 - (t - self.centre.dot(&self.up)) * self.scale
     }
 
     /// Light direction (towards the light): from the viewer's side, up and to the left, so
@@ -454,7 +415,13 @@ fn for_each_ray(
 const NO_SOLID: u32 = u32::MAX;
 
 /// The scene's fit: the world point at the middle of every view and the common scale, px/m.
-fn fit(prims: &[Prim], options: &RenderOptions, width: u32, height: u32) -> (Vector3<f64>, f64) {
+pub(crate) fn fit(
+    prims: &[Prim],
+    options: &RenderOptions,
+    width: u32,
+    height: u32,
+    margin: f64,
+) -> (Vector3<f64>, f64) {
     let (mut min, mut max) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
     for prim in prims {
         let (lo, hi) = prim.bounds();
@@ -471,7 +438,6 @@ fn fit(prims: &[Prim], options: &RenderOptions, width: u32, height: u32) -> (Vec
     } else {
         RenderOptions::DEFAULT_PIXELS_PER_METRE
     };
-    let margin = margin_for(width, height);
     let avail_w = (f64::from(width) - 2.0 * margin).max(1.0);
     let avail_h = (f64::from(height) - 2.0 * margin).max(1.0);
     // x is horizontal in both views, y and z vertical in one each: one scale fits both.
@@ -479,154 +445,45 @@ fn fit(prims: &[Prim], options: &RenderOptions, width: u32, height: u32) -> (Vec
     (centre, scale.clamp(MIN_PIXELS_PER_METRE, MAX_PIXELS_PER_METRE))
 }
 
-/// See [`super::gif_palette`].
-pub(crate) fn gif_palette(drawing: &Drawing, options: &RenderOptions) -> Palette {
-    let background = options.background;
-    let ink = ink_for(background);
-    // The flat colours: the background, text, grid, ground line, labels and view frames, then
-    // outlines, segments and markers.
-    let mut flat = vec![background, ink];
-    flat.extend([0.07, 0.16, 0.3, 0.45, 0.5].map(|t| blend(background, ink, t)));
-    let mut solids: Vec<Rgb> = Vec::new();
-    for item in &drawing.items {
-        match item {
-            Item::Solid { color, .. } => {
-                if !solids.contains(color) {
-                    solids.push(*color);
-                }
-            }
-            Item::Outline { color, .. } | Item::Marker { color, .. } | Item::Segment { color, .. } => {
-                flat.push(*color);
-            }
-        }
-    }
-    let mut colors = Palette::new(&flat).colors().to_vec();
-    // Faces square to the world axes (tables, the base, most boxes) get one of a few shades
-    // in either view: those exactly, and their rims.
-    let mut face_shades: Vec<f64> = Vec::new();
-    for view in [View::Top, View::Side] {
-        let light = Camera::new(view, Vector3::zeros(), 1.0, MIN_VIEW_SIDE_PX, MIN_VIEW_SIDE_PX).light();
-        for axis in [Vector3::x(), Vector3::y(), Vector3::z()] {
-            for normal in [axis, -axis] {
-                let f = AMBIENT + (1.0 - AMBIENT) * normal.dot(&light).max(0.0);
-                if !face_shades.contains(&f) {
-                    face_shades.push(f);
-                }
-            }
-        }
-    }
-    let exact: Vec<Rgb> = solids
-        .iter()
-        .flat_map(|&c| face_shades.iter().map(move |&f| scaled(c, f)))
-        .flat_map(|shade| [shade, scaled(shade, RIM_SHADE)])
-        .collect();
-    colors = Palette::new(&[colors, exact].concat()).colors().to_vec();
-    // The rest: per solid colour, an even ramp of lit shades (AMBIENT to full) and a shorter
-    // one of rim shades.
-    let room = MAX_COLORS.saturating_sub(colors.len());
-    let per = if solids.is_empty() { 0 } else { (room / solids.len()).min(64) };
-    if per >= 2 {
-        let rims = per / 4;
-        let lit = per - rims;
-        let ramp = |n: usize, lo: f64, hi: f64| {
-            (0..n).map(move |k| if n == 1 { hi } else { lo + (hi - lo) * k as f64 / (n - 1) as f64 })
-        };
-        for &c in &solids {
-            colors.extend(ramp(lit, AMBIENT, 1.0).map(|f| scaled(c, f)));
-            colors.extend(ramp(rims, AMBIENT * RIM_SHADE, RIM_SHADE).map(|f| scaled(c, f)));
-        }
-    }
-    Palette::new(&colors)
+/// What the ray caster drew over one view's plotting area: the pixels, and which of them it
+/// set (the others keep the grid drawn underneath).
+pub(crate) struct Layer {
+    image: Image,
+    drawn: Vec<bool>,
 }
 
-/// See [`super::render_view`].
-pub(crate) fn render_view(drawing: &Drawing, view: View, options: &RenderOptions) -> Image {
-    let width = clamp_side(options.view_width_px, MAX_SIDE_PX);
-    let height = clamp_side(options.view_height_px, MAX_SIDE_PX);
-    let prims: Vec<Prim> = drawing.items.iter().filter_map(Prim::of).collect();
-    let (centre, scale) = fit(&prims, options, width, height);
-    let cam = Camera::new(view, centre, scale, width, height);
-    let background = options.background;
-    let ink = ink_for(background);
-
-    let mut image = Image::new(width, height, background);
-    draw_grid(&mut image, &cam, view, background, ink);
-    draw_solids(&mut image, &cam, &prims);
-
-    for prim in &prims {
-        if let Prim::Outline(placed, color) = prim {
-            draw_outline(&mut image, &cam, placed, *color);
-        }
+impl Layer {
+    /// An empty `width` × `height` px layer.
+    pub(crate) fn new(width: u32, height: u32, background: Rgb) -> Self {
+        let image = Image::new(width, height, background);
+        let drawn = vec![false; image.width as usize * image.height as usize];
+        Self { image, drawn }
     }
-    // Segments before markers: a target stays visible where a path ends on it.
-    for prim in &prims {
-        if let Prim::Segment(a, b, color) = prim {
-            draw_line(&mut image, cam.project(a), cam.project(b), SEGMENT_PX, *color);
-        }
-    }
-    for prim in &prims {
-        if let Prim::Marker(at, color, radius) = prim {
-            draw_marker(&mut image, cam.project(at), *radius, *color, background);
-        }
-    }
-    draw_scale_bar(&mut image, &cam, margin_for(width, height), ink);
-    image
-}
 
-/// The 0.1 m grid (a stronger line every metre) and, in the side view, the ground z = 0.
-fn draw_grid(image: &mut Image, cam: &Camera, view: View, background: Rgb, ink: Rgb) {
-    let minor = blend(background, ink, 0.07);
-    let major = blend(background, ink, 0.16);
-    let (w, h) = (image.width, image.height);
-    for (step, color, every) in [(0.1, minor, 1), (1.0, major, 10)] {
-        if step * cam.scale < MIN_GRID_SPACING_PX {
-            continue;
+    fn set(&mut self, x: i64, y: i64, color: Rgb) {
+        if x < 0 || y < 0 || x >= i64::from(self.image.width) || y >= i64::from(self.image.height) {
+            return;
         }
-        // Grid index m is the coordinate in tenths of a metre, so lines sit on exact multiples.
-        let tenths = |v: f64| v * 10.0;
-        let (s0, s1) = (cam.right_at(0.0), cam.right_at(f64::from(w)));
-        for m in (tenths(s0).ceil() as i64)..=(tenths(s1).floor() as i64) {
-            if m.rem_euclid(every) == 0 {
-                let x = cam.column_of(m as f64 / 10.0).floor() as i64;
-                fill_rect(image, x, 0, 1, i64::from(h), color);
+        self.image.set(x, y, color);
+        self.drawn[y as usize * self.image.width as usize + x as usize] = true;
+    }
+
+    /// Copies the drawn pixels onto `target` with the layer's top-left corner at (`x0`, `y0`).
+    pub(crate) fn paint_onto(&self, target: &mut Image, x0: i64, y0: i64) {
+        let w = self.image.width as usize;
+        for (i, _) in self.drawn.iter().enumerate().filter(|(_, d)| **d) {
+            let (x, y) = ((i % w) as u32, (i / w) as u32);
+            if let Some(c) = self.image.pixel(x, y) {
+                target.set(x0 + i64::from(x), y0 + i64::from(y), c);
             }
-        }
-        let (t0, t1) = (cam.up_at(f64::from(h)), cam.up_at(0.0));
-        for m in (tenths(t0).ceil() as i64)..=(tenths(t1).floor() as i64) {
-            if m.rem_euclid(every) == 0 {
-                let y = cam.row_of(m as f64 / 10.0).floor() as i64;
-                fill_rect(image, 0, y, i64::from(w), 1, color);
-            }
-        }
-    }
-    if view == View::Side {
-        let y = cam.row_of(0.0).floor() as i64;
-        fill_rect(image, 0, y, i64::from(w), 2, blend(background, ink, 0.45));
-    }
-    // Coordinates of the metre lines along the top and left edges, so positions can be read off.
-    if cam.scale >= MIN_LABELLED_METRE_PX {
-        let label = blend(background, ink, 0.5);
-        let (horizontal, vertical) = match view {
-            View::Top => ('x', 'y'),
-            View::Side => ('x', 'z'),
-        };
-        let (s0, s1) = (cam.right_at(0.0), cam.right_at(f64::from(w)));
-        for m in (s0.ceil() as i64)..=(s1.floor() as i64) {
-            let x = cam.column_of(m as f64).floor() as i64;
-            draw_text(image, x + 3, 3, &format!("{horizontal}={m}"), 1, label);
-        }
-        let (t0, t1) = (cam.up_at(f64::from(h)), cam.up_at(0.0));
-        for m in (t0.ceil() as i64)..=(t1.floor() as i64) {
-            let y = cam.row_of(m as f64).floor() as i64;
-            draw_text(image, 3, y - i64::from(LINE_H) - 1, &format!("{vertical}={m}"), 1, label);
         }
     }
 }
 
 /// Shaded solids with hidden surfaces removed, then a dark rim where a solid stands in front of
 /// the background or of another solid farther away.
-fn draw_solids(image: &mut Image, cam: &Camera, prims: &[Prim]) {
-    let (w, h) = (image.width, image.height);
+pub(crate) fn draw_solids(layer: &mut Layer, cam: &Camera, prims: &[Prim]) {
+    let (w, h) = (layer.image.width, layer.image.height);
     let n = w as usize * h as usize;
     let mut depth = vec![f64::INFINITY; n];
     let mut owner = vec![NO_SOLID; n];
@@ -647,7 +504,7 @@ fn draw_solids(image: &mut Image, cam: &Camera, prims: &[Prim]) {
             let world = placed.rotation * normal;
             let norm = world.norm();
             let lambert = if norm > 0.0 { (world.dot(&light) / norm).max(0.0) } else { 0.0 };
-            image.set(x, y, scaled(*color, AMBIENT + (1.0 - AMBIENT) * lambert));
+            layer.set(x, y, scaled(*color, AMBIENT + (1.0 - AMBIENT) * lambert));
         });
     }
     let mut rims = Vec::new();
@@ -673,15 +530,15 @@ fn draw_solids(image: &mut Image, cam: &Camera, prims: &[Prim]) {
         }
     }
     for (x, y) in rims {
-        if let Some(c) = image.pixel(x as u32, y as u32) {
-            image.set(x as i64, y as i64, scaled(c, RIM_SHADE));
+        if let Some(c) = layer.image.pixel(x as u32, y as u32) {
+            layer.set(x as i64, y as i64, scaled(c, RIM_SHADE));
         }
     }
 }
 
 /// The silhouette of `placed`: a 2 px line straddling the boundary of its coverage.
-fn draw_outline(image: &mut Image, cam: &Camera, placed: &Placed, color: Rgb) {
-    let rect = Rect::around(cam, placed.bounds(), 3, image.width, image.height);
+pub(crate) fn draw_outline(layer: &mut Layer, cam: &Camera, placed: &Placed, color: Rgb) {
+    let rect = Rect::around(cam, placed.bounds(), 3, layer.image.width, layer.image.height);
     let mut hits = Vec::with_capacity(rect.width() * rect.height());
     for_each_ray(cam, placed, &rect, |_, _, hit| hits.push(hit.is_some()));
     let (rw, rh) = (rect.width() as i64, rect.height() as i64);
@@ -693,218 +550,10 @@ fn draw_outline(image: &mut Image, cam: &Camera, placed: &Placed, color: Rgb) {
                 .iter()
                 .any(|&(nx, ny)| inside(nx, ny) != here);
             if edge {
-                image.set(rect.x0 + x, rect.y0 + y, color);
+                layer.set(rect.x0 + x, rect.y0 + y, color);
             }
         }
     }
-}
-
-/// Fills the `w` × `h` rectangle at (`x`, `y`), clipped to the image.
-pub(crate) fn fill_rect(image: &mut Image, x: i64, y: i64, w: i64, h: i64, color: Rgb) {
-    let (x0, y0) = (x.max(0), y.max(0));
-    let x1 = x.saturating_add(w).min(i64::from(image.width));
-    let y1 = y.saturating_add(h).min(i64::from(image.height));
-    for py in y0..y1 {
-        for px in x0..x1 {
-            image.set(px, py, color);
-        }
-    }
-}
-
-/// A line `thickness` px wide between two continuous pixel positions, clipped to the image
-/// first (Liang-Barsky) so a line to a far point costs no more than one across the view.
-pub(crate) fn draw_line(image: &mut Image, a: (f64, f64), b: (f64, f64), thickness: i64, color: Rgb) {
-    let pad = thickness as f64;
-    let (xmin, ymin) = (-pad, -pad);
-    let (xmax, ymax) = (f64::from(image.width) + pad, f64::from(image.height) + pad);
-    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (p, q) in [(-dx, a.0 - xmin), (dx, xmax - a.0), (-dy, a.1 - ymin), (dy, ymax - a.1)] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return;
-            }
-        } else {
-            let r = q / p;
-            if p < 0.0 {
-                t0 = t0.max(r);
-            } else {
-                t1 = t1.min(r);
-            }
-        }
-    }
-    if !(t0 <= t1) {
-        return;
-    }
-    let (ax, ay) = (a.0 + dx * t0, a.1 + dy * t0);
-    let (bx, by) = (a.0 + dx * t1, a.1 + dy * t1);
-    let steps = (bx - ax).abs().max((by - ay).abs()).ceil().max(1.0) as i64;
-    // The brush covers the `thickness` pixels whose centres are nearest the point.
-    let offset = thickness as f64 * 0.5;
-    for i in 0..=steps {
-        let t = i as f64 / steps as f64;
-        let (x, y) = (ax + (bx - ax) * t, ay + (by - ay) * t);
-        fill_rect(
-            image,
-            (x - offset + 0.5).floor() as i64,
-            (y - offset + 0.5).floor() as i64,
-            thickness,
-            thickness,
-            color,
-        );
-    }
-}
-
-/// A target marker: a ring of `radius` px and a cross through it, centred on the pixel that
-/// holds the point, with a one-pixel `halo` around every stroke so it reads on any solid.
-fn draw_marker(image: &mut Image, at: (f64, f64), radius: u32, color: Rgb, halo: Rgb) {
-    let (cx, cy) = (at.0.floor() as i64, at.1.floor() as i64);
-    let r = i64::from(radius);
-    let arm = r + r / 2 + 2;
-    let mut strokes = Vec::new();
-    for dy in -r - 1..=r + 1 {
-        for dx in -r - 1..=r + 1 {
-            let d = ((dx * dx + dy * dy) as f64).sqrt();
-            if (d - r as f64).abs() < 0.75 {
-                strokes.push((dx, dy));
-            }
-        }
-    }
-    for i in -arm..=arm {
-        strokes.push((i, 0));
-        strokes.push((0, i));
-    }
-    for &(dx, dy) in &strokes {
-        fill_rect(image, cx + dx - 1, cy + dy - 1, 3, 3, halo);
-    }
-    for &(dx, dy) in &strokes {
-        image.set(cx + dx, cy + dy, color);
-    }
-}
-
-/// A length from the 1-2-5 sequence, `mantissa · 10^exponent` m.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Nice {
-    mantissa: u32,
-    exponent: i32,
-}
-
-impl Nice {
-    fn metres(self) -> f64 {
-        // Repeated exact steps rather than powi, whose last bit may differ between targets.
-        let mut v = f64::from(self.mantissa);
-        for _ in 0..self.exponent.max(0) {
-            v *= 10.0;
-        }
-        for _ in 0..(-self.exponent).max(0) {
-            v /= 10.0;
-        }
-        v
-    }
-
-    fn larger(self) -> Self {
-        match self.mantissa {
-            1 => Self { mantissa: 2, ..self },
-            2 => Self { mantissa: 5, ..self },
-            _ => Self { mantissa: 1, exponent: self.exponent + 1 },
-        }
-    }
-
-    fn smaller(self) -> Self {
-        match self.mantissa {
-            5 => Self { mantissa: 2, ..self },
-            2 => Self { mantissa: 1, ..self },
-            _ => Self { mantissa: 5, exponent: self.exponent - 1 },
-        }
-    }
-}
-
-/// A scale bar in the bottom-left margin: 1 m where it fits, else the nearest 1-2-5 length.
-fn draw_scale_bar(image: &mut Image, cam: &Camera, margin: f64, ink: Rgb) {
-    const MIN_BAR_PX: f64 = 20.0;
-    let label_room = f64::from(ADVANCE * 2 * 8);
-    let max_bar = (f64::from(image.width) - 2.0 * margin - label_room).max(MIN_BAR_PX);
-    let mut bar = Nice { mantissa: 1, exponent: 0 };
-    // Bounded loops: the scale is clamped, so a few dozen steps reach any length.
-    for _ in 0..40 {
-        if bar.metres() * cam.scale <= max_bar {
-            break;
-        }
-        bar = bar.smaller();
-    }
-    for _ in 0..40 {
-        if bar.metres() * cam.scale >= MIN_BAR_PX {
-            break;
-        }
-        bar = bar.larger();
-    }
-    let len = (bar.metres() * cam.scale).round() as i64;
-    let x0 = margin.round() as i64;
-    let y = (f64::from(image.height) - margin * 0.5).round() as i64;
-    fill_rect(image, x0, y - 1, len, 3, ink);
-    fill_rect(image, x0, y - 5, 2, 11, ink);
-    fill_rect(image, x0 + len - 2, y - 5, 2, 11, ink);
-    let label = format!("{} m", bar.metres());
-    draw_text(image, x0 + len + 8, y - i64::from(GLYPH_H), &label, 2, ink);
-}
-
-/// Width of `text` drawn at `scale`, px.
-pub(crate) fn text_width(text: &str, scale: u32) -> i64 {
-    let n = text.chars().count() as i64;
-    (n * i64::from(ADVANCE) - 1).max(0) * i64::from(scale)
-}
-
-/// Draws `text` with its top-left corner at (`x`, `y`), each font pixel `scale` px square.
-/// Stops at the right edge, so a very long title costs no more than a full line.
-pub(crate) fn draw_text(image: &mut Image, x: i64, y: i64, text: &str, scale: u32, color: Rgb) {
-    let s = i64::from(scale.max(1));
-    let mut pen = x;
-    for c in text.chars() {
-        if pen >= i64::from(image.width) {
-            break;
-        }
-        let (rows, drop) = font::glyph(c);
-        let top = y + i64::from(drop) * s;
-        for (row, bits) in rows.iter().enumerate() {
-            for col in 0..GLYPH_W {
-                if bits & (1 << (GLYPH_W - 1 - col)) != 0 {
-                    fill_rect(image, pen + i64::from(col) * s, top + row as i64 * s, s, s, color);
-                }
-            }
-        }
-        pen += i64::from(ADVANCE) * s;
-    }
-}
-
-/// See [`super::render`].
-pub(crate) fn render(drawing: &Drawing, options: &RenderOptions) -> Image {
-    let view_w = clamp_side(options.view_width_px, (MAX_SIDE_PX - VIEW_GAP_PX) / 2);
-    let view_h = clamp_side(options.view_height_px, MAX_SIDE_PX - TITLE_STRIP_PX);
-    let options = RenderOptions { view_width_px: view_w, view_height_px: view_h, ..*options };
-    let top = render_view(drawing, View::Top, &options);
-    let side = render_view(drawing, View::Side, &options);
-
-    let background = options.background;
-    let ink = ink_for(background);
-    let mut image = Image::new(2 * view_w + VIEW_GAP_PX, TITLE_STRIP_PX + view_h, background);
-    let strip = i64::from(TITLE_STRIP_PX);
-    // The gap and a rule under the strip frame the two views.
-    let frame = blend(background, ink, 0.3);
-    let (total_w, total_h) = (i64::from(image.width), i64::from(image.height));
-    fill_rect(&mut image, i64::from(view_w), 0, i64::from(VIEW_GAP_PX), total_h, frame);
-    fill_rect(&mut image, 0, strip - 2, total_w, 2, frame);
-    image.blit(&top, 0, strip);
-    image.blit(&side, i64::from(view_w + VIEW_GAP_PX), strip);
-
-    let line_h = i64::from(LINE_H) * 2;
-    draw_text(&mut image, 8, 4, &drawing.title, 2, ink);
-    for (view, x0) in [(View::Top, 0), (View::Side, i64::from(view_w + VIEW_GAP_PX))] {
-        let label = view.label();
-        // Centred over the view, unless it is too narrow for that.
-        let x = x0 + ((i64::from(view_w) - text_width(label, 2)) / 2).max(8);
-        draw_text(&mut image, x, 4 + line_h + 6, label, 2, ink);
-    }
-    image
 }
 
 #[cfg(test)]
@@ -949,14 +598,5 @@ mod tests {
         assert_eq!((lambda, n), (4.5, v(-0.5, 0.0, 0.0)));
         // Past the end spheres' reach: nothing.
         assert!(capsule.hit(&v(-5.0, 0.0, 1.6), &v(1.0, 0.0, 0.0)).is_none());
-    }
-
-    #[test]
-    fn scale_bar_lengths_follow_1_2_5() {
-        let one = Nice { mantissa: 1, exponent: 0 };
-        assert_eq!(one.smaller().metres(), 0.5);
-        assert_eq!(one.smaller().smaller().smaller().metres(), 0.1);
-        assert_eq!(one.larger().larger().larger().metres(), 10.0);
-        assert_eq!(format!("{}", one.smaller().smaller().metres()), "0.2");
     }
 }
