@@ -523,8 +523,9 @@ size_t marc_controller_storage_align(void);
  * The bundle is parsed and checked (magic, version, schema, CRC-32, robot model, agents,
  * dimensions, every tensor and parameter); it is borrowed, not copied: the policies read their
  * weights from it in place, so it must stay valid and unchanged while the controller is used
- * (a bundle in flash does). It needs no alignment. On any error `*controller` is NULL (if
- * `controller` itself is usable) and the storage, if it was usable, is marked uninitialised.
+ * (a bundle in flash does). It needs no alignment. On any error `*controller` is NULL (when
+ * `controller` itself is usable). A bad argument leaves the storage untouched; a refused
+ * bundle leaves it uninitialised (a controller that was there is gone).
  *
  * Errors: `MARC_STATUS_NULL_POINTER` (any pointer NULL), `MARC_STATUS_MISALIGNED` (storage
  * not aligned to `marc_controller_storage_align()`, or `controller` not aligned for a
