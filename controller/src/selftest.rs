@@ -121,6 +121,34 @@ fn tip_ahead(arm: &ArmModel<f32>, q: &[f32; ARM_DOF]) -> [f32; 3] {
     [p.x, p.y, p.z]
 }
 
+/// The stream's edit of the targets before cycle `k`, the frame's joint angles being `arm_q`:
+/// where the task's arms grasp its targets (the box's handles), 12 cm ahead of each gripper
+/// coming 1 mm closer per cycle for the first 20 cycles, then 5 cm ahead of where the fingertips
+/// are (the policies have moved the arms) until the grasp begins (`right`: the right arm's
+/// model, its target left alone without it); no change in the other tasks.
+pub fn update_targets(
+    controller: &Controller<'_>,
+    k: u32,
+    arm_q: &[[f32; ARM_DOF]; 2],
+    targets: &mut [[f32; 3]; 2],
+    left: &ArmModel<f32>,
+    right: Option<&ArmModel<f32>>,
+) {
+    if !grasps_targets(controller.task()) {
+        return;
+    }
+    if k < 20 {
+        *targets = handles(left, k);
+    } else if controller.phase(Side::Left) == Phase::Approach {
+        let [left_q, right_q] = arm_q;
+        let [left_target, right_target] = targets;
+        *left_target = tip_ahead(left, left_q);
+        if let Some(right) = right {
+            *right_target = tip_ahead(right, right_q);
+        }
+    }
+}
+
 /// Runs `cycles` cycles of the scripted stream through `controller` (from its current state)
 /// and returns the hash of every command.
 pub fn run(controller: &mut Controller<'_>, left: &ArmModel<f32>, cycles: u32, period_us: u64) -> u64 {
@@ -139,18 +167,7 @@ pub fn run_observed(
     let right = ArmModel::new(&marc_ik::RIGHT_ARM).ok();
     let mut h = FNV64_START;
     for k in 0..cycles {
-        if grasps_targets(controller.task()) {
-            if k < 20 {
-                frame.targets = handles(left, k);
-            } else if controller.phase(Side::Left) == Phase::Approach {
-                // Then 5 cm ahead of where the fingertips are (the policies have moved the
-                // arms), until the grasp begins.
-                frame.targets[0] = tip_ahead(left, &frame.arm_q[0]);
-                if let Some(right) = &right {
-                    frame.targets[1] = tip_ahead(right, &frame.arm_q[1]);
-                }
-            }
-        }
+        update_targets(controller, k, &frame.arm_q, &mut frame.targets, left, right.as_ref());
         let mut sent = frame;
         if k == NAN_CYCLE {
             sent.arm_q[1][3] = f32::NAN;

@@ -4,16 +4,12 @@
 //! the FNV-1a 64 hash of every command) itself, through [`crate::marc_controller_step`], and
 //! get the hash the Rust test asserts (`examples/golden.c`).
 //!
-//! The box task's target edits repeat `marc_controller::selftest::run_observed`'s (its helpers
-//! are private there); `tests/abi.rs` checks that the stream driven through this module gives
-//! the committed golden hashes of both golden bundles and the Rust run's hash of every shipped
-//! bundle, so a drift between the two fails a test.
+//! `tests/abi.rs` checks that the stream driven through this module gives the committed golden
+//! hashes of both golden bundles and the Rust run's hash of every shipped bundle.
 
 use marc_controller::Controller;
-use marc_controller::phase::{Phase, Side};
-use marc_controller::selftest::{self as golden, START_Q};
-use marc_controller::task::TaskId;
-use marc_ik::{ARM_DOF, ArmModel, LEFT_ARM, RIGHT_ARM, ToolFrame};
+use marc_controller::selftest as golden;
+use marc_ik::{ArmModel, LEFT_ARM, RIGHT_ARM};
 
 use crate::status::MarcStatus;
 use crate::types::MarcSensorFrame;
@@ -38,49 +34,11 @@ pub fn first_frame(c: &Controller<'_>) -> Result<marc_controller::SensorFrame, M
     Ok(golden::first_frame(c.task(), &left))
 }
 
-/// The box task's per-cycle target edit of the stream's state before cycle `k` (no change in the
-/// other tasks), as `marc_controller::selftest::run_observed` does it.
+/// The stream's per-cycle target edit before cycle `k` (the box task's handles; no change in
+/// the other tasks): [`marc_controller::selftest::update_targets`].
 pub fn update_targets(c: &Controller<'_>, k: u32, frame: &mut MarcSensorFrame) -> Result<(), MarcStatus> {
-    if c.task() != TaskId::BoxTransport {
-        return Ok(());
-    }
     let left = ArmModel::new(&LEFT_ARM).map_err(|_| MarcStatus::ArmModel)?;
-    if k < 20 {
-        frame.targets = handles(&left, k);
-    } else if c.phase(Side::Left) == Phase::Approach {
-        // Then 5 cm ahead of where the fingertips are, until the grasp begins.
-        let [left_q, right_q] = &frame.arm_q;
-        let [left_target, right_target] = &mut frame.targets;
-        *left_target = tip_ahead(&left, left_q);
-        if let Ok(right) = ArmModel::new(&RIGHT_ARM) {
-            *right_target = tip_ahead(&right, right_q);
-        }
-    }
+    let right = ArmModel::new(&RIGHT_ARM).ok();
+    golden::update_targets(c, k, &frame.arm_q, &mut frame.targets, &left, right.as_ref());
     Ok(())
-}
-
-/// The point `d` m ahead of the left fingertips at `START_Q` on the gripper axis (base frame).
-fn ahead(left: &ArmModel<f32>, d: f32) -> [f32; 3] {
-    let [start, _] = &START_Q;
-    let tip = left.forward(start, ToolFrame::Fingertips);
-    let palm = left.forward(start, ToolFrame::Palm);
-    let axis = (tip.translation.vector - palm.translation.vector).normalize();
-    let p = tip.translation.vector + axis * d;
-    [p.x, p.y, p.z]
-}
-
-/// The box's handles in cycle `k`: 12 cm ahead of each gripper, 1 mm closer per cycle for the
-/// first 30 cycles.
-fn handles(left: &ArmModel<f32>, k: u32) -> [[f32; 3]; 2] {
-    let d = 0.12 - 0.001 * k.min(30) as f32;
-    let [x, y, z] = ahead(left, d);
-    [[x, y, z], [x, -y, z]]
-}
-
-/// 5 cm ahead of `arm`'s fingertips at `q` on its gripper axis.
-fn tip_ahead(arm: &ArmModel<f32>, q: &[f32; ARM_DOF]) -> [f32; 3] {
-    let tip = arm.forward(q, ToolFrame::Fingertips);
-    let palm = arm.forward(q, ToolFrame::Palm);
-    let p = tip.translation.vector + (tip.translation.vector - palm.translation.vector).normalize() * 0.05;
-    [p.x, p.y, p.z]
 }
