@@ -490,7 +490,8 @@ impl PlaceRun {
 /// Task 2: the right arm carries its bolt tilted 1.2 rad with the wrist at its singularity
 /// (q6 near 0) and joint 5 at its limit, as the shipped policy brings it (the right arm's
 /// joints, the bolt and its hole from the sensor frame of the dynamic evaluation's seed
-/// 1,000,025 at 4.75 s, `FRAME_AT_PHASE=3 release_probe`; there the place line swung the wrist
+/// 1,000,025 at 4.75 s, `marc trace --task beam-plate --seed 1000025`, its
+/// first row with `phase_r == place`; there the place line swung the wrist
 /// and the bolt pushed the plate off the beam). The left arm sets its plate down and backs
 /// off, then the bolt goes to above its hole in joint space, and down: it is let go upright
 /// over the hole, joint 5 having turned the short way.
@@ -510,7 +511,8 @@ fn task_2_bolt_at_the_wrist_singularity_goes_above_its_hole_first() {
 
 /// Task 1: the right arm carries its bolt upside down (2.3 rad off upright) with joints 2 and
 /// 7 at their margins, 9 cm from its target (the sensor frame of the dynamic evaluation's seed
-/// 1,000,028 at 4.34 s, `FRAME_AT_PHASE=3 release_probe`; there no checked place line could
+/// 1,000,028 at 4.34 s, `marc trace --task bolt-pick-place --seed 1000028`,
+/// its first row with `phase_r == place`; there no checked place line could
 /// be followed, the line as chosen swung the bolt into the table and the IK failed). The
 /// bolt goes to above its target in joint space, and down: it is let go upright on it.
 #[test]
@@ -694,7 +696,8 @@ fn receive_in_closed_loop(
 }
 
 /// The sensor frame of the dynamic evaluation's seed 1,000,003 at 4.02 s with a policy trained
-/// on this code (`runs/ho-c`, `FRAME_AT_PHASE=6 release_probe`): the left gripper holds the
+/// on this code (`runs/ho-c`; `marc trace --task bolt-handover --seed 1000003 --bundle B`, its
+/// first row with `phase_r == receive`): the left gripper holds the
 /// bolt tilted 0.55 rad, the right fingertips are near it with joint 7 at its limit.
 const HANDOVER_Q_LEFT: [f32; 7] =
     [-0.281006, 1.7074282, -2.334036, 0.29950055, 1.6364384, 2.073881, 0.5938289];
