@@ -338,7 +338,7 @@ impl TaskEnv {
         self.info.base_collision = contacts.base_object;
         let rewards = match self.task {
             TaskId::BoxTransport => self.box_rewards(box_before, &contacts),
-            _ => self.arm_rewards(&contacts),
+            TaskId::BoltPickPlace | TaskId::BeamPlate | TaskId::BoltHandover => self.arm_rewards(&contacts),
         };
         let out_of_time = self.info.steps >= self.max_steps;
         let n = self.agents();
@@ -560,8 +560,10 @@ impl TaskEnv {
             let r = match (self.task, arm) {
                 (TaskId::BoltPickPlace, _) => rewards::task1(t),
                 (TaskId::BeamPlate, _) => rewards::task2(t),
-                (_, 0) => rewards::task3_left(t),
-                _ => rewards::task3_right(t),
+                (TaskId::BoltHandover, 0) => rewards::task3_left(t),
+                (TaskId::BoltHandover, _) => rewards::task3_right(t),
+                // The box's arms are rewarded by `box_rewards`, never here.
+                (TaskId::BoxTransport, _) => 0.0,
             };
             out[agent] = r as f32;
         }
