@@ -1,5 +1,5 @@
 //! Motion primitives that several tasks use, task-independent: the straight IK line and the
-//! joint-space move ([`line`]), the check that a line can be followed ([`check`]), the grasp
+//! joint-space move ([`line`](mod@line)), the check that a line can be followed ([`check`]), the grasp
 //! line and its start check ([`grasp`]), and the place line with its one-candidate-per-cycle
 //! search and its joint-space detour ([`place`]). A task says which it uses, and how, as data
 //! ([`crate::task::spec`]).
