@@ -264,9 +264,9 @@ impl TaskHooks for State {
             },
         ];
         let [_, right] = arms;
+        // Place and Receive are different phases: the order of the two does not matter.
         common::advance_place(cx, right, Side::Right, &mut self.placing);
         self.advance_receive(cx, right, faults);
-        common::retry_place(cx, right, Side::Right, &mut self.placing);
         may_start
     }
 

@@ -68,9 +68,6 @@ impl TaskHooks for State {
         for side in Side::ALL {
             common::advance_place(cx, side.of_mut(arms), side, side.of_mut(&mut self.placing));
         }
-        for side in Side::ALL {
-            common::retry_place(cx, side.of_mut(arms), side, side.of_mut(&mut self.placing));
-        }
         may_start
     }
 

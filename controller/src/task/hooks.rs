@@ -133,30 +133,23 @@ pub mod common {
         }
     }
 
-    /// The place motion's stages of arm `side` in Place: the next stage (see
-    /// [`Placing::advance`]) and, for a line that has finished with the object not upright, a
-    /// new line ([`Placing::retry`]).
+    /// The place motion's stages of arm `side` in Place: its next stage ([`Placing::advance`]),
+    /// then, for a line that has finished with the object not upright, a new line
+    /// ([`Placing::retry`], where the arm's place style searches).
     pub fn advance_place(cx: &Context<'_, '_>, arm: &mut ArmState, side: Side, placing: &mut Placing) {
-        let Some(line) = arm.line else { return };
         if arm.phase != Phase::Place {
             return;
         }
         let style = cx.spec.arm(side).place.as_ref();
         let tolerance = cx.params.place_tolerance_m;
-        if let Some(next) = placing.advance(&cx.motion, cx.view, side, style, &line, tolerance) {
+        if let Some(line) = arm.line
+            && let Some(next) = placing.advance(&cx.motion, cx.view, side, style, &line, tolerance)
+        {
             arm.line = Some(next);
         }
-    }
-
-    /// [`Placing::retry`] for arm `side`, in Place.
-    pub fn retry_place(cx: &Context<'_, '_>, arm: &mut ArmState, side: Side, placing: &mut Placing) {
-        let Some(line) = arm.line else { return };
-        if arm.phase != Phase::Place {
-            return;
-        }
-        let style = cx.spec.arm(side).place.as_ref();
-        let tolerance = cx.params.place_tolerance_m;
-        if let Some(again) = placing.retry(&cx.motion, cx.view, side, style, &line, tolerance) {
+        if let Some(line) = arm.line
+            && let Some(again) = placing.retry(&cx.motion, cx.view, side, style, &line, tolerance)
+        {
             arm.line = Some(again);
         }
     }
