@@ -8,7 +8,6 @@ use std::time::Instant;
 
 use marc_controller::frames::{FRAME_OBSTACLES, ObstacleBox, WirePose};
 use marc_controller::selftest::{FNV64_START, fnv1a64, hash_command};
-use marc_controller::task::TaskId;
 use marc_controller::task::observation::quaternion_of;
 use marc_controller::{CommandFrame, Controller, Faults, SensorFrame};
 use marc_ik::ARM_DOF;
@@ -105,14 +104,11 @@ pub fn sensor_frame(world: &World, sequence: u32) -> SensorFrame {
         };
         count += 1;
     }
-    // Task 4: the box's body (its first part, without the handles) is an obstacle too, seen
-    // where it stands now: the arms and the base keep their margins from it (measured: with
-    // only the fixed bodies as obstacles, the arms and the driving base knocked the box
-    // 5-20 cm away before the grasp lines started, 17 % success in 30 dynamic episodes). The
-    // gripper is exempt while it grasps and holds, as for every obstacle.
-    if world.scene().task == TaskId::BoxTransport
+    // The object the task spec lists as an obstacle (task 4's box body: its first part,
+    // without the handles), where it stands now.
+    if let Some(slot) = world.scene().task.spec().object_as_obstacle
         && count < FRAME_OBSTACLES
-        && let Some(o) = world.scene().objects.iter().position(|o| o.slot == 0)
+        && let Some(o) = world.scene().objects.iter().position(|o| o.slot == slot)
         && let Some((Geometry::Box { size }, local)) = world.scene().objects[o].parts.first()
     {
         let p = to_base * world.objects()[o].pose * local;

@@ -9,6 +9,7 @@
 //! P-controller on the base pose, turned into wheel commands by the controller's wheel model).
 
 use marc_controller::base::{SHIPPED_WHEELS, wheels_for};
+use marc_controller::phase::Side;
 use marc_controller::task::TaskId;
 use marc_ik::path::interpolate_pose;
 use marc_ik::{ARM_DOF, Pose, ToolFrame};
@@ -163,14 +164,15 @@ impl Expert {
 
     /// Arm `arm`'s action for stage `stage`, from the world as it is now.
     fn plan(&self, world: &World, arm: usize, stage: usize) -> Action {
-        match self.task {
-            TaskId::BoltPickPlace => self.plan_pick_place(world, arm, stage, arm, arm, None),
-            TaskId::BeamPlate => {
-                let wait = if arm == 1 { Some(Condition::PlatePlaced) } else { None };
-                self.plan_pick_place(world, arm, stage, arm, arm, wait)
-            }
-            TaskId::BoltHandover => self.plan_handover(world, arm, stage),
-            TaskId::BoxTransport => self.plan_box(world, arm, stage),
+        let spec = self.task.spec().arm(if arm == 0 { Side::Left } else { Side::Right });
+        let rules = spec.rules;
+        if rules.lifts_with_partner {
+            self.plan_box(world, arm, stage)
+        } else if rules.offers_to_partner || rules.receives_from_partner {
+            self.plan_handover(world, arm, stage)
+        } else {
+            let wait = rules.places_after_partner.then_some(Condition::PlatePlaced);
+            self.plan_pick_place(world, arm, stage, spec.object_slot, spec.target_slot, wait)
         }
     }
 
@@ -387,7 +389,7 @@ impl Expert {
             command.gripper_closed[a] = r.gripper_closed;
         }
         command.wheels = [0.0; 8];
-        if self.task == TaskId::BoxTransport {
+        if self.task.spec().base_drives() {
             command.wheels = drive_to_box(world);
         }
         command

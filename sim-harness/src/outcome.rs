@@ -51,7 +51,7 @@ impl EpisodeOutcome {
     /// Every goal of the task reached.
     pub fn complete(&self) -> bool {
         match self.task {
-            Some(TaskId::BoxTransport) => self.success.iter().all(|&s| s),
+            Some(task) if task.spec().lifts_together() => self.success.iter().all(|&s| s),
             Some(_) => self.picked.iter().all(|&s| s) && self.placed.iter().all(|&s| s),
             None => false,
         }
@@ -90,8 +90,8 @@ impl Monitor {
         }
     }
 
-    /// Object `i` rests at target `slot`, let go.
-    fn at_target(world: &World, i: usize, slot: usize) -> bool {
+    /// Object `i` rests at target `slot`, let go (and at the target's yaw with `set_yaw`).
+    fn at_target(world: &World, i: usize, slot: usize, set_yaw: bool) -> bool {
         let (Some(o), Some(t), Some(spec)) =
             (world.objects().get(i), world.target_position(slot), world.scene().target_in_slot(slot))
         else {
@@ -109,8 +109,7 @@ impl Monitor {
         if yaw_error > std::f64::consts::PI {
             yaw_error = std::f64::consts::TAU - yaw_error;
         }
-        let is_plate = world.scene().task == TaskId::BeamPlate && slot == 0;
-        let yaw_ok = !is_plate || yaw_error < PLATE_YAW_TOLERANCE_RAD;
+        let yaw_ok = !set_yaw || yaw_error < PLATE_YAW_TOLERANCE_RAD;
         upright && yaw_ok && (o.pose.translation.vector - t.coords).norm() < PLACE_TOLERANCE_M
     }
 
@@ -120,51 +119,52 @@ impl Monitor {
         let task = world.scene().task;
         let out = &mut self.outcome;
         out.time_s = world.time_s();
-        match task {
-            TaskId::BoltPickPlace | TaskId::BeamPlate => {
-                for arm in 0..2 {
-                    let Some(i) = slot_object(world, arm) else { continue };
-                    if world.held_by(arm) == Some(i) {
-                        out.picked[arm] = true;
-                    }
-                    // Task 2's bolt goes into the plate's hole (the task spec's rule that it is
-                    // placed after its partner's object): at its target without the plate
-                    // there it is not installed (the controller's phase machine lets the
-                    // right arm set it down first; measured, a policy's bolt "placed" in 23 of
-                    // 30 dynamic episodes with no plate placed).
-                    let side = if arm == 0 { Side::Left } else { Side::Right };
-                    let partner = 1 - arm;
-                    let plate_there = !task.spec().arm(side).rules.places_after_partner
-                        || slot_object(world, partner).is_some_and(|p| Self::at_target(world, p, partner));
-                    out.placed[arm] = out.picked[arm] && plate_there && Self::at_target(world, i, arm);
+        let spec = task.spec();
+        let arm = |a: usize| spec.arm(if a == 0 { Side::Left } else { Side::Right });
+        let objects = [0, 1].map(|a| slot_object(world, arm(a).object_slot));
+        let held = [0, 1].map(|a| objects[a].is_some_and(|i| world.held_by(a) == Some(i)));
+        // Picks first, the giver's before the taker's (the taker's pick is the receipt).
+        let order = match spec.exchange {
+            Some(e) => [e.giver.index(), e.giver.other().index()],
+            None => [0, 1],
+        };
+        for a in order {
+            if objects[a].is_none() {
+                continue;
+            }
+            if !arm(a).rules.receives_from_partner || (out.picked[1 - a] && held[a]) {
+                out.picked[a] |= held[a];
+            }
+        }
+        if spec.lifts_together() {
+            if let Some(i) = objects[0] {
+                let z = world.objects()[i].pose.translation.vector.z;
+                if held.iter().all(|&h| h) && z > self.box_start_z + LIFT_HEIGHT_M {
+                    out.success = [true; 2];
                 }
             }
-            TaskId::BoltHandover => {
-                if let Some(i) = slot_object(world, 0) {
-                    if world.held_by(0) == Some(i) {
-                        out.picked[0] = true;
-                    }
-                    if out.picked[0] && world.held_by(1) == Some(i) {
-                        out.picked[1] = true;
-                    }
-                    if out.picked[1] && world.held_by(0).is_none() {
-                        out.placed[0] = true;
-                    }
-                    out.placed[1] = out.picked[1] && Self::at_target(world, i, 1);
-                }
-            }
-            TaskId::BoxTransport => {
-                if let Some(i) = slot_object(world, 0) {
-                    let both = world.held_by(0) == Some(i) && world.held_by(1) == Some(i);
-                    let z = world.objects()[i].pose.translation.vector.z;
-                    if both && z > self.box_start_z + LIFT_HEIGHT_M {
-                        out.success = [true; 2];
-                    }
-                    out.picked = [
-                        world.held_by(0) == Some(i) || out.picked[0],
-                        world.held_by(1) == Some(i) || out.picked[1],
-                    ];
-                }
+        } else {
+            for a in 0..2 {
+                let (spec_a, partner) = (arm(a), 1 - a);
+                let Some(i) = objects[a] else { continue };
+                out.placed[a] = if spec_a.rules.offers_to_partner {
+                    // The giver "places" by handing over: the taker has the object and the
+                    // giver has let go.
+                    out.placed[a] || (out.picked[partner] && world.held_by(a).is_none())
+                } else {
+                    // Task 2's bolt goes into the plate's hole (the task spec's rule that it
+                    // is placed after its partner's object): at its target without the plate
+                    // there it is not installed (the controller's phase machine lets the right
+                    // arm set it down first; measured, a policy's bolt "placed" in 23 of 30
+                    // dynamic episodes with no plate placed).
+                    let partner_there = !spec_a.rules.places_after_partner
+                        || objects[partner].is_some_and(|p| {
+                            Self::at_target(world, p, arm(partner).target_slot, arm(partner).places_at_set_yaw())
+                        });
+                    out.picked[a]
+                        && partner_there
+                        && Self::at_target(world, i, spec_a.target_slot, spec_a.places_at_set_yaw())
+                };
             }
         }
         if self.periods.is_multiple_of(CHECK_EVERY) {

@@ -324,7 +324,7 @@ fn bolt_handover_left_arm_waits_at_the_hand_over_point() {
     // As the controller's HandOver phase: holding the bolt within 0.10 m of the hand-over point,
     // the left arm stays where it is whatever its policy asks; the right arm still moves.
     let mut env = left_offers_bolt(3);
-    assert!(env.hand_over_hold());
+    assert_eq!(env.hand_over_hold(), Some(0), "the left arm gives");
     let q0 = env.world().robot().arm_q;
     for _ in 0..3 {
         let out = env.step(&[&[0.1; 7], &[0.1; 7]]);
@@ -337,5 +337,5 @@ fn bolt_handover_left_arm_waits_at_the_hand_over_point() {
     // Without the bolt the left arm is the policy's again.
     let mut env = TaskEnv::shipped(TaskId::BoltHandover, Fidelity::Kinematic).unwrap();
     env.reset(3);
-    assert!(!env.hand_over_hold());
+    assert_eq!(env.hand_over_hold(), None);
 }

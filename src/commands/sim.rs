@@ -101,7 +101,7 @@ pub fn run_expert(args: &ExpertArgs) -> Result<(), String> {
             let (o, _) = Expert::run(env.world_mut(), args.max_time);
             complete += u64::from(o.complete());
             for a in 0..2 {
-                let (p, q) = if task == TaskId::BoxTransport {
+                let (p, q) = if task.spec().lifts_together() {
                     (o.success[a], o.success[a])
                 } else {
                     (o.picked[a], o.placed[a])

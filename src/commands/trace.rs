@@ -24,7 +24,6 @@ use std::path::PathBuf;
 use clap::Args;
 use marc_controller::frames::{FRAME_OBJECTS, FRAME_TARGETS};
 use marc_controller::phase::Phase;
-use marc_controller::task::TaskId;
 use marc_controller::{Controller, Faults};
 use marc_sim::env::TaskEnv;
 use marc_sim::eval::{ControllerStats, TracedCycle, run_episode_traced};
@@ -204,7 +203,7 @@ fn row(world: &World, cycle: &TracedCycle<'_, '_>) -> Row {
     for (arm, side) in ARMS.iter().enumerate() {
         r.push(format!("gripper_closed_{side}"), Cell::Bool(c.gripper_closed[arm]));
     }
-    if world.scene().task == TaskId::BoxTransport {
+    if world.scene().task.spec().lifts_together() {
         r.push("box_closing", Cell::Bool(cycle.controller.box_closing()));
     }
     for (k, w) in c.wheels.iter().enumerate() {

@@ -52,8 +52,6 @@ pub const PLACE_ABOVE_TARGET_SPEED_FRACTION: f32 = 0.5;
 /// How an arm's place line sets its object down.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlaceStyle {
-    /// The frame's object slot the arm carries.
-    pub object_slot: usize,
     /// The yaw the object is set down at.
     pub yaw: PlaceYaw,
     /// How it is stood upright.
@@ -129,8 +127,9 @@ impl Placing {
         view: &CycleView<'_>,
         side: Side,
         style: Option<&PlaceStyle>,
+        object_slot: usize,
     ) -> IkLine {
-        let (line, stage) = place_line(m, view, side, style, true, 0);
+        let (line, stage) = place_line(m, view, side, style, object_slot, true, 0);
         self.stage = stage;
         line
     }
@@ -145,6 +144,7 @@ impl Placing {
         view: &CycleView<'_>,
         side: Side,
         style: Option<&PlaceStyle>,
+        object_slot: usize,
         line: &IkLine,
         tolerance_m: f32,
     ) -> Option<IkLine> {
@@ -162,7 +162,7 @@ impl Placing {
             PlaceStage::Check { next, detour } => (next, detour),
             _ => return None,
         };
-        let (next, stage) = place_line(m, view, side, style, detour, candidate);
+        let (next, stage) = place_line(m, view, side, style, object_slot, detour, candidate);
         self.stage = stage;
         Some(next)
     }
@@ -177,6 +177,7 @@ impl Placing {
         view: &CycleView<'_>,
         side: Side,
         style: Option<&PlaceStyle>,
+        object_slot: usize,
         line: &IkLine,
         tolerance_m: f32,
     ) -> Option<IkLine> {
@@ -188,15 +189,14 @@ impl Placing {
         {
             return None;
         }
-        let slot = style.map_or(0, |s| s.object_slot);
-        let upright = f.objects.get(slot).is_some_and(|o| {
+        let upright = f.objects.get(object_slot).is_some_and(|o| {
             let [_, _, axis_z] = axis_of(o.rotation);
             libm::fabsf(axis_z) >= libm::cosf(PLACE_UPRIGHT_TOLERANCE_RAD)
         });
         if upright {
             return None;
         }
-        let (again, stage) = place_line(m, view, side, style, false, 0);
+        let (again, stage) = place_line(m, view, side, style, object_slot, false, 0);
         self.stage = stage;
         self.retries += 1;
         Some(again)
@@ -229,13 +229,14 @@ fn place_line(
     view: &CycleView<'_>,
     side: Side,
     style: Option<&PlaceStyle>,
+    object_slot: usize,
     detour: bool,
     candidate: u8,
 ) -> (IkLine, PlaceStage) {
     let f = view.frame.get();
     let tip = side.of(&view.tips);
     let target = *side.of(&view.targets);
-    let Some((style, object)) = style.and_then(|s| Some((s, f.objects.get(s.object_slot)?))) else {
+    let Some((style, object)) = style.and_then(|s| Some((s, f.objects.get(object_slot)?))) else {
         return (IkLine::to_point(tip, target, m), PlaceStage::Line);
     };
     let [w, x, y, z] = object.rotation;

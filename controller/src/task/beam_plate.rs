@@ -23,6 +23,7 @@ pub const SPEC: TaskSpec = TaskSpec {
     episode_steps: 30,
     arms: [
         ArmSpec {
+            object_slot: 0,
             grasp_point: GraspPoint::ObjectCentre(0),
             target_slot: 0,
             grasp: GraspStyle::AcrossBar,
@@ -30,7 +31,6 @@ pub const SPEC: TaskSpec = TaskSpec {
             // Turned to its place's yaw on the beam (training grants the placement within 0.15
             // rad of it; measured: plates set down 0.16-0.25 rad off with their own yaw kept).
             place: Some(PlaceStyle {
-                object_slot: 0,
                 yaw: PlaceYaw::Fixed(BEAM_PLATE_TARGET_YAW_RAD),
                 upright: Upright::NearerWayUp,
                 search: false,
@@ -44,6 +44,7 @@ pub const SPEC: TaskSpec = TaskSpec {
             release_priority: true,
         },
         ArmSpec {
+            object_slot: 1,
             grasp_point: GraspPoint::ObjectCentre(1),
             target_slot: 1,
             grasp: GraspStyle::AlongGripperAxis,
@@ -53,7 +54,6 @@ pub const SPEC: TaskSpec = TaskSpec {
             // against its yaw kept and the turn spread over the short line), from a singular
             // wrist first to above the hole in joint space.
             place: Some(PlaceStyle {
-                object_slot: 1,
                 yaw: PlaceYaw::Kept,
                 upright: Upright::SmallestTurn,
                 search: false,
@@ -66,6 +66,7 @@ pub const SPEC: TaskSpec = TaskSpec {
         },
     ],
     exchange: None,
+    object_as_obstacle: None,
 };
 
 /// The task's state: each arm's place motion.

@@ -59,6 +59,7 @@ pub const SPEC: TaskSpec = TaskSpec {
     episode_steps: 25,
     arms: [
         ArmSpec {
+            object_slot: 0,
             grasp_point: GraspPoint::BoltAxis { toward: BoltHalf::Upper, offset_m: HANDOVER_GRASP_OFFSET_M },
             target_slot: 0,
             grasp: GraspStyle::AlongGripperAxis,
@@ -69,6 +70,7 @@ pub const SPEC: TaskSpec = TaskSpec {
             release_priority: false,
         },
         ArmSpec {
+            object_slot: 0,
             // A little nearer the end than the left's offset, away from the left fingers.
             grasp_point: GraspPoint::BoltAxis {
                 toward: BoltHalf::AwayFromPartner,
@@ -83,7 +85,6 @@ pub const SPEC: TaskSpec = TaskSpec {
             // in 21 of 30 episodes); the turn bounded (timed by its length alone the wrist
             // lagged and the bolt was let go tilted 1-1.5 rad).
             place: Some(PlaceStyle {
-                object_slot: 0,
                 yaw: PlaceYaw::Kept,
                 upright: Upright::GripperDown,
                 search: true,
@@ -96,6 +97,7 @@ pub const SPEC: TaskSpec = TaskSpec {
         },
     ],
     exchange: Some(Exchange { giver: Side::Left }),
+    object_as_obstacle: None,
 };
 
 /// Where the right arm's receive is.

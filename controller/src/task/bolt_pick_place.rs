@@ -18,11 +18,13 @@ pub const SPEC: TaskSpec = TaskSpec {
     episode_steps: 20,
     arms: [arm(0), arm(1)],
     exchange: None,
+    object_as_obstacle: None,
 };
 
 /// Each arm: its own bolt (object `slot`) to its own hole (target `slot`).
 const fn arm(slot: usize) -> ArmSpec {
     ArmSpec {
+        object_slot: slot,
         grasp_point: GraspPoint::ObjectCentre(slot),
         target_slot: slot,
         grasp: GraspStyle::AlongGripperAxis,
@@ -30,7 +32,6 @@ const fn arm(slot: usize) -> ArmSpec {
         // The bolt's yaw kept, either way up (measured, dynamic mode: the smallest turn 83 /
         // 79 %, yaw kept 95 / 95 % placement).
         place: Some(PlaceStyle {
-            object_slot: slot,
             yaw: PlaceYaw::Kept,
             upright: Upright::NearerWayUp,
             search: true,

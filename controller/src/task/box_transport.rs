@@ -40,11 +40,17 @@ pub const SPEC: TaskSpec = TaskSpec {
     episode_steps: 50,
     arms: [arm(0), arm(1)],
     exchange: None,
+    // The box's body (its first part, without the handles), seen where it stands: with only
+    // the fixed bodies as obstacles the arms and the driving base knocked the box 5-20 cm away
+    // before the grasp lines started (measured: 17 % success in 30 dynamic episodes).
+    object_as_obstacle: Some(0),
 };
 
 /// Each arm: its handle (target `slot`) is its grasp point, and the lift goes straight up.
 const fn arm(slot: usize) -> ArmSpec {
     ArmSpec {
+        // Both arms lift the one box.
+        object_slot: 0,
         grasp_point: GraspPoint::Target(slot),
         target_slot: slot,
         grasp: GraspStyle::AcrossBar,

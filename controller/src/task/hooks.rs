@@ -126,7 +126,10 @@ pub mod common {
         let [x, y, z] = cx.view.tip(side);
         match next {
             Phase::Grasp => Some(grasp_line(cx, side)),
-            Phase::Place => Some(placing.start(&cx.motion, cx.view, side, cx.spec.arm(side).place.as_ref())),
+            Phase::Place => {
+                let spec = cx.spec.arm(side);
+                Some(placing.start(&cx.motion, cx.view, side, spec.place.as_ref(), spec.object_slot))
+            }
             Phase::Lift => Some(IkLine::to_point(tip, [x, y, z + cx.params.lift_height_m], &cx.motion)),
             Phase::Retreat => Some(IkLine::to_point(tip, [x, y, z + RETREAT_HEIGHT_M], &cx.motion)),
             _ => None,
@@ -141,14 +144,15 @@ pub mod common {
             return;
         }
         let style = cx.spec.arm(side).place.as_ref();
+        let slot = cx.spec.arm(side).object_slot;
         let tolerance = cx.params.place_tolerance_m;
         if let Some(line) = arm.line
-            && let Some(next) = placing.advance(&cx.motion, cx.view, side, style, &line, tolerance)
+            && let Some(next) = placing.advance(&cx.motion, cx.view, side, style, slot, &line, tolerance)
         {
             arm.line = Some(next);
         }
         if let Some(line) = arm.line
-            && let Some(again) = placing.retry(&cx.motion, cx.view, side, style, &line, tolerance)
+            && let Some(again) = placing.retry(&cx.motion, cx.view, side, style, slot, &line, tolerance)
         {
             arm.line = Some(again);
         }

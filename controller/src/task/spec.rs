@@ -6,7 +6,7 @@
 
 use nalgebra::Vector3;
 
-use crate::motion::place::PlaceStyle;
+use crate::motion::place::{PlaceStyle, PlaceYaw};
 use crate::phase::{Phase, Side};
 use crate::safety::geometry::Capsule;
 use crate::safety::{AllowedContact, Part};
@@ -27,6 +27,10 @@ pub struct TaskSpec {
     pub arms: [ArmSpec; 2],
     /// The hand-over's contact rule, where one arm hands an object to the other.
     pub exchange: Option<Exchange>,
+    /// A frame object slot whose body the sensor frame also lists as an obstacle, where it
+    /// stands now (task 4's box: the arms and the driving base keep their margins from it; the
+    /// grippers are exempt while they grasp and hold, as for every obstacle).
+    pub object_as_obstacle: Option<usize>,
 }
 
 impl TaskSpec {
@@ -34,11 +38,25 @@ impl TaskSpec {
     pub fn arm(&self, side: Side) -> &ArmSpec {
         side.of(&self.arms)
     }
+
+    /// The wheels are an agent: the base drives, so what is fixed in the world moves in the
+    /// base frame.
+    pub fn base_drives(&self) -> bool {
+        self.agents.contains(&AgentRole::Wheels)
+    }
+
+    /// The arms lift one object together (task 4): the task is judged by that lift, not by
+    /// picks and placements.
+    pub fn lifts_together(&self) -> bool {
+        self.arms.iter().all(|a| a.rules.lifts_with_partner)
+    }
 }
 
 /// One arm's part in a task.
 #[derive(Clone, Copy, Debug)]
 pub struct ArmSpec {
+    /// The frame's object slot the arm works on (grasps, carries, places; task 4: the box).
+    pub object_slot: usize,
     /// Where the gripper closes on its object.
     pub grasp_point: GraspPoint,
     /// The frame's target slot the arm takes its object to (task 4: its handle).
@@ -57,6 +75,23 @@ pub struct ArmSpec {
     /// While it lets go and backs off (Release, Retreat) the safety filter changes the other
     /// arm's motion first ([`crate::motion::grasp::PRIORITY_ARM_WEIGHT`]).
     pub release_priority: bool,
+}
+
+impl ArmSpec {
+    /// The object is set down at a set yaw (task 2's plate), which training's placement grant
+    /// and the evaluation's judge check as well as its position.
+    pub fn places_at_set_yaw(&self) -> bool {
+        matches!(self.place, Some(PlaceStyle { yaw: PlaceYaw::Fixed(_), .. }))
+    }
+
+    /// How far ahead of the fingertip centre the held object's centre is, m (task 3's bolt,
+    /// held by one half; 0 for the rest).
+    pub fn held_centre_ahead_m(&self) -> f32 {
+        match self.held {
+            HeldShape::Bolt { centre_ahead_m } => centre_ahead_m,
+            HeldShape::Nothing | HeldShape::Plate => 0.0,
+        }
+    }
 }
 
 /// Where an arm's gripper closes on its object.

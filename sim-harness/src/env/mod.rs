@@ -25,15 +25,14 @@ use marc_controller::task::bolt_handover::receive_rotation;
 use marc_controller::task::observation::{
     LastActions, ObservationInputs, PoseObs, build_observation, quaternion_of,
 };
-use marc_controller::task::predicates::{
-    HANDOVER_GRASP_OFFSET_M, bar_grasp_rotation, bolt_half_point, ready_for_ik, yaw_of,
-};
+use marc_controller::task::predicates::{bar_grasp_rotation, ready_for_ik, yaw_of};
+use marc_controller::task::spec::{ArmSpec, GraspStyle};
 use marc_controller::task::{AgentRole, MAX_AGENTS, OBS_DIM, TaskId, WHEEL_ACTION_DIM};
 use marc_ik::{ARM_DOF, Pose, ToolFrame};
 use nalgebra::{Matrix3, Point3, Vector3};
 
 use crate::world::{Command, Contacts, Fidelity, RobotGeometry, World};
-use rewards::{ArmTerms, BoxTerms};
+use rewards::{ArmTerms, BoxTerms, SixthTerm, TaskRewards};
 
 /// One decision step, s (the paper's 25 substeps of 1/240 s).
 pub const DECISION_DT_S: f64 = 0.1;
@@ -97,6 +96,11 @@ pub struct TaskEnv {
 /// The object (index into the scene's objects) in observation slot `slot`.
 fn object_of_slot(world: &World, slot: usize) -> Option<usize> {
     world.scene().objects.iter().position(|o| o.slot == slot)
+}
+
+/// The side of arm `arm` (0 left, 1 right).
+fn side_of(arm: usize) -> Side {
+    if arm == 0 { Side::Left } else { Side::Right }
 }
 
 /// Rotation angle of `r`, rad in [0, π].
@@ -239,14 +243,19 @@ impl TaskEnv {
         out
     }
 
-    /// The object arm `arm` works on now and the point it goes to: (object index, its grasp
-    /// or target point, world).
+    /// Arm `arm`'s part in the task (the controller's task spec).
+    fn arm_spec(&self, arm: usize) -> &'static ArmSpec {
+        self.task.spec().arm(side_of(arm))
+    }
+
+    /// The object (index into the world's objects) arm `arm` works on.
     fn own_object(&self, arm: usize) -> Option<usize> {
-        match self.task {
-            TaskId::BoltPickPlace | TaskId::BeamPlate => object_of_slot(&self.world, arm),
-            TaskId::BoltHandover => object_of_slot(&self.world, 0),
-            TaskId::BoxTransport => object_of_slot(&self.world, 0),
-        }
+        object_of_slot(&self.world, self.arm_spec(arm).object_slot)
+    }
+
+    /// Where arm `arm` takes its object (task 3's giver: the hand-over point), world, m.
+    fn own_target(&self, arm: usize) -> Point3<f64> {
+        self.target_point(self.arm_spec(arm).target_slot)
     }
 
     fn target_point(&self, slot: usize) -> Point3<f64> {
@@ -258,10 +267,10 @@ impl TaskEnv {
     pub fn step(&mut self, actions: &[&[f32]]) -> StepOutcome {
         let mut command = *self.world.command();
         let mut last = self.last;
-        let hand_over = self.hand_over_hold();
+        let giver_holds = self.hand_over_hold();
         for k in 0..self.agents() {
-            // The left arm in the hand-over hold is still, as if its part were done.
-            let still = self.agent_done[k] || (self.arm_of_agent(k) == Some(0) && hand_over);
+            // The giver in the hand-over hold is still, as if its part were done.
+            let still = self.agent_done[k] || (giver_holds.is_some() && self.arm_of_agent(k) == giver_holds);
             let a = actions.get(k).copied().unwrap_or(&[]);
             let value = |j: usize| a.get(j).copied().filter(|v| v.is_finite()).unwrap_or(0.0);
             match self.arm_of_agent(k) {
@@ -336,9 +345,11 @@ impl TaskEnv {
         self.info.self_collisions = contacts.self_pairs;
         self.info.object_collisions = contacts.arm_object;
         self.info.base_collision = contacts.base_object;
-        let rewards = match self.task {
-            TaskId::BoxTransport => self.box_rewards(box_before, &contacts),
-            TaskId::BoltPickPlace | TaskId::BeamPlate | TaskId::BoltHandover => self.arm_rewards(&contacts),
+        let rewards = match TaskRewards::of(self.task) {
+            TaskRewards::Box => self.box_rewards(box_before, &contacts),
+            TaskRewards::Arms { equations, alignment_as_penalty, sixth } => {
+                self.arm_rewards(&contacts, equations, alignment_as_penalty, sixth)
+            }
         };
         let out_of_time = self.info.steps >= self.max_steps;
         let n = self.agents();
@@ -350,23 +361,25 @@ impl TaskEnv {
         StepOutcome { observations: self.observations(), rewards, done, episode_done, info: self.info }
     }
 
-    /// Task 3: the left gripper holds the bolt within the hand-over distance of the hand-over
-    /// point, where the controller's HandOver phase holds the left arm still until the right
-    /// one has the bolt; training holds it still there too (its actions are ignored), so the
-    /// right arm learns to take the bolt from a gripper that waits, as deployed.
-    pub fn hand_over_hold(&self) -> bool {
-        self.task == TaskId::BoltHandover
-            && self.own_object(0).is_some_and(|i| self.world.held_by(0) == Some(i))
-            && (self.world.tools().fingertips[0].translation.vector - self.target_point(0).coords).norm()
-                < f64::from(self.params.handover_distance_m)
+    /// The hand-over hold (task 3): the giver's gripper holds the object within the hand-over
+    /// distance of the hand-over point, where the controller's HandOver phase holds that arm
+    /// still until the other one has the object; training holds it still there too (its
+    /// actions are ignored), so the taker learns to take the object from a gripper that waits,
+    /// as deployed. The giver's arm index, or `None`.
+    pub fn hand_over_hold(&self) -> Option<usize> {
+        let giver = self.task.spec().exchange?.giver.index();
+        let holds = self.own_object(giver).is_some_and(|i| self.world.held_by(giver) == Some(i));
+        let tip = self.world.tools().fingertips[giver].translation.vector;
+        let near = (tip - self.own_target(giver).coords).norm() < f64::from(self.params.handover_distance_m);
+        (holds && near).then_some(giver)
     }
 
-    /// The grasp is granted when the arm is ready for IK on the object's grasp point.
+    /// The grasp is granted when the arm is ready for IK on its grasp point.
     fn try_grasp(&mut self, arm: usize, object: usize) -> bool {
         let w = &self.world;
         let tip = w.tools().fingertips[arm].translation.vector;
         let palm = w.tools().palms[arm].translation.vector;
-        let grasp = self.grasp_point(arm, object);
+        let grasp = self.grasp_point(arm);
         let ok = ready_for_ik(
             &p3(&palm),
             &p3(&tip),
@@ -374,62 +387,54 @@ impl TaskEnv {
             self.params.handover_distance_m,
             self.params.alignment_tolerance_m,
         );
-        let bar = (self.task == TaskId::BeamPlate && arm == 0).then_some(object);
-        let ok = ok && self.grasp_reachable(arm, grasp, bar);
+        let ok = ok && self.grasp_reachable(arm, grasp);
         if ok {
-            // Task 3's grippers hold the bolt by one half (the controller's grasp points).
-            let ahead = if self.task == TaskId::BoltHandover { HANDOVER_GRASP_OFFSET_M } else { 0.0 };
+            // Held where the controller's grasp point is (task 3: by one half of the bolt).
+            let ahead = self.arm_spec(arm).held_centre_ahead_m();
             self.world.grant_grasp(arm, object, f64::from(ahead));
         }
         ok
     }
 
-    /// Where arm `arm` grasps `object` (world frame, m), as the controller's grasp line does:
-    /// the object's centre, except in task 3, where the left gripper takes the standing bolt by
-    /// its upper half and the right one the half away from the left fingertips.
-    fn grasp_point(&self, arm: usize, object: usize) -> Vector3<f64> {
-        let pose = self.world.objects()[object].pose;
-        let centre = pose.translation.vector;
-        if self.task != TaskId::BoltHandover {
-            return centre;
-        }
-        let toward = if arm == 0 {
-            centre + Vector3::z()
-        } else {
-            2.0 * centre - self.world.tools().fingertips[0].translation.vector
-        };
-        let rotation = quaternion_of(&pose.rotation.matrix().cast::<f32>());
-        let point = bolt_half_point(p3(&centre), rotation, p3(&toward));
-        Vector3::from(point.map(f64::from))
+    /// Where arm `arm`'s gripper closes on its object (world frame, m): the controller's grasp
+    /// point ([`marc_controller::task::spec::GraspPoint::locate`]) from the f32 base-frame data a sensor frame carries.
+    fn grasp_point(&self, arm: usize) -> Vector3<f64> {
+        let inputs = self.observation_inputs();
+        let objects = inputs.objects.map(|o| (o.position, o.rotation));
+        let partner_tip = inputs.grippers[1 - arm].position;
+        let point = self.arm_spec(arm).grasp_point.locate(&objects, &inputs.targets, partner_tip);
+        let base = self.world.base_pose();
+        (base * Point3::from(Vector3::from(point.map(f64::from)))).coords
     }
 
     /// The controller's grasp line of arm `arm` can end at `point` (world frame, m) within the
-    /// joint limits: gripper turned straight down across the bar of object `bar` (the plate's
-    /// handle, the box's bars), or keeping its rotation (a bolt). An instant grant must not
-    /// promise what the IK phase cannot do: measured, box-transport policies trained without
-    /// this check stretched both arms to 10 cm short of handles out of their reach, and with
-    /// the controller in the loop every grasp line failed its IK.
-    fn grasp_reachable(&self, arm: usize, point: Vector3<f64>, bar: Option<usize>) -> bool {
+    /// joint limits, with the gripper turned as the arm's grasp style turns it: straight down
+    /// across the bar of its object (the plate's handle, the box's bars), rolled about its axis
+    /// to close across the bolt (task 3's receive), or keeping its rotation (a bolt). An
+    /// instant grant must not promise what the IK phase cannot do: measured, box-transport
+    /// policies trained without this check stretched both arms to 10 cm short of handles out
+    /// of their reach, and with the controller in the loop every grasp line failed its IK.
+    fn grasp_reachable(&self, arm: usize, point: Vector3<f64>) -> bool {
         let w = &self.world;
+        let spec = self.arm_spec(arm);
         let to_base = w.base_pose().inverse();
         let tip = to_base * w.tools().fingertips[arm];
-        let rotation = match bar.and_then(|i| w.objects().get(i)) {
-            Some(o) => {
+        let object = self.own_object(arm).and_then(|i| w.objects().get(i));
+        let rotation = match (spec.grasp, object) {
+            (GraspStyle::AcrossBar, Some(o)) => {
                 let r = (to_base * o.pose).rotation;
                 let bar_yaw = yaw_of(quaternion_of(&r.matrix().cast::<f32>()));
                 let x = tip.rotation.matrix().column(0);
                 bar_grasp_rotation(bar_yaw, x.y.atan2(x.x) as f32).cast::<f64>()
             }
-            // Task 3's receipt: the controller's receive line rolls the gripper about its axis
-            // so that the fingers close across the bolt.
-            None if self.task == TaskId::BoltHandover && arm == 1 => {
-                let bolt = self.own_object(1).map_or(Matrix3::identity(), |i| {
-                    (to_base * w.objects()[i].pose).rotation.matrix().cast::<f32>()
-                });
+            // The controller's receive line rolls the gripper about its axis so that the
+            // fingers close across the bolt.
+            (_, Some(o)) if spec.rules.receives_from_partner => {
+                let bolt = (to_base * o.pose).rotation.matrix().cast::<f32>();
                 let r = receive_rotation(&tip.rotation.matrix().cast::<f32>(), quaternion_of(&bolt));
                 nalgebra::Rotation3::from_matrix_unchecked(r.cast::<f64>())
             }
-            None => tip.rotation,
+            _ => tip.rotation,
         };
         let goal = Pose::from_parts((to_base * Point3::from(point)).into(), rotation);
         w.geometry().arms()[arm]
@@ -437,7 +442,13 @@ impl TaskEnv {
             .is_ok_and(|s| s.within_limits)
     }
 
-    fn arm_rewards(&mut self, c: &Contacts) -> [f32; MAX_AGENTS] {
+    fn arm_rewards(
+        &mut self,
+        c: &Contacts,
+        equations: [fn(&ArmTerms) -> f64; 2],
+        alignment_as_penalty: bool,
+        sixth: [SixthTerm; 2],
+    ) -> [f32; MAX_AGENTS] {
         let tips = self.world.tools().fingertips.map(|t| t.translation.vector);
         let palms = self.world.tools().palms.map(|t| t.translation.vector);
         let mut terms = [ArmTerms::default(); 2];
@@ -452,143 +463,134 @@ impl TaskEnv {
                 continue;
             }
             let Some(object) = self.own_object(arm) else { continue };
-            let holds = self.world.held_by(arm) == Some(object);
-            match (self.task, arm, holds) {
-                (TaskId::BoltHandover, 1, false) => {
-                    // The right arm receives the bolt from the left gripper.
-                    if self.world.held_by(0) == Some(object) && self.try_grasp(1, object) {
-                        self.world.release(0, object);
-                        self.info.picked[1] = true;
+            let rules = self.arm_spec(arm).rules;
+            let partner = 1 - arm;
+            if self.world.held_by(arm) != Some(object) {
+                if rules.receives_from_partner {
+                    // The arm takes the object from the other gripper.
+                    if self.world.held_by(partner) == Some(object) && self.try_grasp(arm, object) {
+                        self.world.release(partner, object);
+                        self.info.picked[arm] = true;
                         self.info.handed_over = true;
-                        self.info.placed[0] = true;
-                        terms[1].picked_now = true;
-                        terms[0].placed_now = true;
-                        let left = self.agent_of_arm(0);
-                        self.agent_done[left] = true;
+                        self.info.placed[partner] = true;
+                        terms[arm].picked_now = true;
+                        terms[partner].placed_now = true;
+                        let giver = self.agent_of_arm(partner);
+                        self.agent_done[giver] = true;
                     }
-                }
-                (_, _, false) => {
-                    let may_pick = !(self.task == TaskId::BoltHandover && self.info.picked[0]);
+                } else {
+                    // The giver picks its object once (then its part is the hand-over).
+                    let may_pick = !(rules.offers_to_partner && self.info.picked[arm]);
                     if may_pick && self.try_grasp(arm, object) {
                         self.info.picked[arm] = true;
                         terms[arm].picked_now = true;
                     }
                 }
-                (TaskId::BoltHandover, 0, true) => {}
-                (_, _, true) => {
-                    let slot = if self.task == TaskId::BoltHandover { 1 } else { arm };
-                    let target = self.target_point(slot);
-                    let pos = self.world.objects()[object].pose.translation.vector;
-                    let near = (pos - target.coords).norm() < f64::from(self.params.handover_distance_m);
-                    let yaw_ok = self.task != TaskId::BeamPlate
-                        || arm != 0
-                        || self.plate_yaw_error() < PLATE_YAW_TOLERANCE_RAD;
-                    // The bolt goes into the plate's hole: the plate must be there first (the
-                    // task spec's rule, which the controller's phase machine follows too).
-                    let side = if arm == 0 { Side::Left } else { Side::Right };
-                    let order_ok =
-                        !self.task.spec().arm(side).rules.places_after_partner || self.info.placed[1 - arm];
-                    if near && yaw_ok && order_ok {
-                        let yaw = self.world.scene().target_in_slot(slot).map_or(0.0, |t| t.yaw);
-                        self.world.grant_place(object, crate::scene::pose_xyz_yaw(target.coords.into(), yaw));
-                        self.info.placed[arm] = true;
-                        terms[arm].placed_now = true;
-                        let agent = self.agent_of_arm(arm);
-                        self.agent_done[agent] = true;
-                    }
+            } else if !rules.offers_to_partner {
+                let target = self.own_target(arm);
+                let pos = self.world.objects()[object].pose.translation.vector;
+                let near = (pos - target.coords).norm() < f64::from(self.params.handover_distance_m);
+                let yaw_ok =
+                    !self.arm_spec(arm).places_at_set_yaw() || self.yaw_error(arm) < PLATE_YAW_TOLERANCE_RAD;
+                // Task 2's bolt goes into the plate's hole: the plate must be there first (the
+                // task spec's rule, which the controller's phase machine follows too).
+                let order_ok = !rules.places_after_partner || self.info.placed[partner];
+                if near && yaw_ok && order_ok {
+                    let slot = self.arm_spec(arm).target_slot;
+                    let yaw = self.world.scene().target_in_slot(slot).map_or(0.0, |t| t.yaw);
+                    self.world.grant_place(object, crate::scene::pose_xyz_yaw(target.coords.into(), yaw));
+                    self.info.placed[arm] = true;
+                    terms[arm].placed_now = true;
+                    let agent = self.agent_of_arm(arm);
+                    self.agent_done[agent] = true;
                 }
             }
         }
+        let exchange = self.task.spec().exchange;
         for arm in 0..2 {
             let Some(object) = self.own_object(arm) else { continue };
             let holds = self.world.held_by(arm) == Some(object);
             let obj = self.world.objects()[object].pose.translation.vector;
-            let t = &mut terms[arm];
             if self.agent_done[self.agent_of_arm(arm)] {
                 continue;
             }
-            let handover = self.task == TaskId::BoltHandover;
+            let rules = self.arm_spec(arm).rules;
+            let partner = 1 - arm;
+            let t = &mut terms[arm];
             if !holds {
-                // Task 3's right arm: before the receipt it goes for its half of the bolt in
-                // the left gripper, and while the bolt is not there yet for the hand-over
-                // point, where the left arm brings it (see `rewards`).
-                let left_holds = self.world.held_by(0) == Some(object);
-                let goal = match (handover, arm, left_holds) {
-                    (true, 1, false) => self.target_point(0).coords,
-                    (true, _, _) => self.grasp_point(arm, object),
-                    _ => obj,
+                // The taker: before the receipt it goes for its half of the object in the
+                // giver's gripper, and while the object is not there yet for the hand-over
+                // point, where the giver brings it (see `rewards`).
+                let goal = if rules.receives_from_partner && self.world.held_by(partner) != Some(object) {
+                    self.own_target(partner).coords
+                } else if exchange.is_some() {
+                    self.grasp_point(arm)
+                } else {
+                    obj
                 };
                 t.d_object = (tips[arm] - goal).norm();
                 t.alignment = unit(goal - tips[arm]).dot(&unit(tips[arm] - palms[arm]));
-                if matches!(self.task, TaskId::BeamPlate | TaskId::BoltHandover) {
-                    // Task 2 pays the alignment as a penalty, cos − 1 (see `rewards`): as a
-                    // bonus it paid more for hovering aligned just out of the grant than for
-                    // doing the task (measured with `tests/reward_ranking.rs`'s scripted
-                    // agents: returns 1.01 / 1.72 hovering against 0.42 / −0.27 for the whole
-                    // task).
-                    // Task 3 likewise (measured, `tests/reward_ranking.rs`, see `rewards`).
+                if alignment_as_penalty {
+                    // As a bonus it paid more for hovering aligned just out of the grant than
+                    // for doing the task (measured with `tests/reward_ranking.rs`'s scripted
+                    // agents; task 2: returns 1.01 / 1.72 hovering against 0.42 / −0.27 for the
+                    // whole task; see `rewards`).
                     t.alignment -= 1.0;
                 }
             } else {
-                t.d_target = if handover && arm == 0 {
-                    // The left arm's target is the hand-over point (the controller's HandOver
+                t.d_target = if rules.offers_to_partner {
+                    // The giver's target is the hand-over point (the controller's HandOver
                     // starts within the hand-over distance of it).
-                    (tips[0] - self.target_point(0).coords).norm()
+                    (tips[arm] - self.own_target(arm).coords).norm()
                 } else {
-                    let slot = if handover { 1 } else { arm };
-                    (obj - self.target_point(slot).coords).norm()
+                    (obj - self.own_target(arm).coords).norm()
                 };
             }
-            t.sixth = match self.task {
-                TaskId::BoltPickPlace if !holds => (tips[arm].z - obj.z).abs(),
-                TaskId::BeamPlate if arm == 0 => self.plate_yaw_error(),
-                // The hand-orientation term counts while it matters, the hand-over's approach:
-                // the left arm carrying the bolt, the right arm coming for it. Counted always,
-                // it paid the left arm more (0.1 per step) for facing the right gripper than
-                // picking the bolt ever did (measured: 2 M steps, left pick-up 16 % falling to 0).
-                // As a penalty, cos − 1 (see `rewards`): as the paper's bonus it paid both arms
-                // more for holding the bolt out and hovering than for the hand-over.
-                TaskId::BoltHandover if (arm == 0) == holds => {
-                    unit(tips[0] - palms[0]).dot(&unit(palms[1] - tips[1])) - 1.0
+            t.sixth = match sixth[arm] {
+                SixthTerm::Zero => 0.0,
+                SixthTerm::HeightToObject if !holds => (tips[arm].z - obj.z).abs(),
+                SixthTerm::HeightToObject => 0.0,
+                SixthTerm::YawToTarget => self.yaw_error(arm),
+                // Counted while it matters, the hand-over's approach: the giver carrying the
+                // object, the taker coming for it. Counted always, it paid the left arm more
+                // (0.1 per step) for facing the right gripper than picking the bolt ever did
+                // (measured: 2 M steps, left pick-up 16 % falling to 0). As a penalty, cos − 1
+                // (see `rewards`): as the paper's bonus it paid both arms more for holding the
+                // bolt out and hovering than for the hand-over.
+                SixthTerm::GrippersFacing if holds == rules.offers_to_partner => {
+                    let giver = exchange.map_or(0, |e| e.giver.index());
+                    let taker = 1 - giver;
+                    unit(tips[giver] - palms[giver]).dot(&unit(palms[taker] - tips[taker])) - 1.0
                 }
-                _ => 0.0,
+                SixthTerm::GrippersFacing => 0.0,
             };
         }
         let mut out = [0.0f32; MAX_AGENTS];
         for (arm, t) in terms.iter().enumerate() {
-            let agent = self.agent_of_arm(arm);
-            let r = match (self.task, arm) {
-                (TaskId::BoltPickPlace, _) => rewards::task1(t),
-                (TaskId::BeamPlate, _) => rewards::task2(t),
-                (TaskId::BoltHandover, 0) => rewards::task3_left(t),
-                (TaskId::BoltHandover, _) => rewards::task3_right(t),
-                // The box's arms are rewarded by `box_rewards`, never here.
-                (TaskId::BoxTransport, _) => 0.0,
-            };
-            out[agent] = r as f32;
+            out[self.agent_of_arm(arm)] = equations[arm](t) as f32;
         }
         out
     }
 
-    /// Task 2: the plate's rotation from its target orientation, rad.
-    fn plate_yaw_error(&self) -> f64 {
-        let Some(i) = object_of_slot(&self.world, 0) else { return 0.0 };
-        let yaw = self.world.scene().target_in_slot(0).map_or(0.0, |t| t.yaw);
+    /// The yaw error of arm `arm`'s object from its target's yaw, rad (task 2's plate).
+    fn yaw_error(&self, arm: usize) -> f64 {
+        let Some(i) = self.own_object(arm) else { return 0.0 };
+        let slot = self.arm_spec(arm).target_slot;
+        let yaw = self.world.scene().target_in_slot(slot).map_or(0.0, |t| t.yaw);
         let target = crate::scene::pose_xyz_yaw([0.0; 3], yaw);
         rotation_angle(&(target.rotation.inverse() * self.world.objects()[i].pose.rotation).into_inner())
     }
 
     fn box_rewards(&mut self, box_before: Option<Vector3<f64>>, c: &Contacts) -> [f32; MAX_AGENTS] {
         let tips = self.world.tools().fingertips.map(|t| t.translation.vector);
-        let d = [0, 1].map(|a| (tips[a] - self.target_point(a).coords).norm());
+        let d = [0, 1].map(|a| (tips[a] - self.own_target(a).coords).norm());
         let moved = match (box_before, self.own_object(0)) {
             (Some(b), Some(i)) => (self.world.objects()[i].pose.translation.vector - b).norm(),
             _ => 0.0,
         };
-        let box_index = self.own_object(0);
         let reached = !self.info.lifted
             && d.iter().all(|&x| x < f64::from(self.params.handover_distance_m))
-            && (0..2).all(|a| self.grasp_reachable(a, self.target_point(a).coords, box_index));
+            && (0..2).all(|a| self.grasp_reachable(a, self.own_target(a).coords));
         if reached {
             self.info.lifted = true;
             self.info.placed = [true; 2];

@@ -60,6 +60,64 @@
 //! - Task 4's `d_T` for the wheel agent is the mean of both arms' distances to their handles;
 //!   `d_{o,o'}` is how far the box moved during the step (m).
 
+use marc_controller::task::TaskId;
+
+/// How a task's agents are rewarded: the harness's one choice per task (the paper gives each
+/// task its own equations).
+#[derive(Clone, Copy, Debug)]
+pub enum TaskRewards {
+    /// Tasks 1-3: each arm by its own equation over [`ArmTerms`].
+    Arms {
+        /// `[left, right]`.
+        equations: [fn(&ArmTerms) -> f64; 2],
+        /// `v_og · v_gb` enters as `cos − 1` (tasks 2 and 3; see the module docs).
+        alignment_as_penalty: bool,
+        /// The sixth term of each arm, `[left, right]`.
+        sixth: [SixthTerm; 2],
+    },
+    /// Task 4: Eq. 10 for the arms and Eq. 11 for the wheels over [`BoxTerms`].
+    Box,
+}
+
+/// The sixth term of an arm's reward.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SixthTerm {
+    /// None.
+    Zero,
+    /// Task 1's `h_g`: the fingertips' height error to the object before the pick, m.
+    HeightToObject,
+    /// Task 2's `v_o`: the object's yaw error to its target while its arm is at work, rad.
+    YawToTarget,
+    /// Task 3's `v_gl · v_gr − 1` during the hand-over's approach (the giver while it holds
+    /// the object, the taker until it has it), else 0.
+    GrippersFacing,
+}
+
+impl TaskRewards {
+    /// The rewards of `task`.
+    pub fn of(task: TaskId) -> TaskRewards {
+        use SixthTerm::*;
+        match task {
+            TaskId::BoltPickPlace => TaskRewards::Arms {
+                equations: [task1, task1],
+                alignment_as_penalty: false,
+                sixth: [HeightToObject, HeightToObject],
+            },
+            TaskId::BeamPlate => TaskRewards::Arms {
+                equations: [task2, task2],
+                alignment_as_penalty: true,
+                sixth: [YawToTarget, Zero],
+            },
+            TaskId::BoltHandover => TaskRewards::Arms {
+                equations: [task3_left, task3_right],
+                alignment_as_penalty: true,
+                sixth: [GrippersFacing, GrippersFacing],
+            },
+            TaskId::BoxTransport => TaskRewards::Box,
+        }
+    }
+}
+
 /// Coefficients of Eq. 6 (task 1).
 pub const TASK1_PHI: [f64; 6] = [0.2, 0.2, 0.1, 1.0, 1.0, 0.2];
 /// Coefficients of Eq. 7 (task 2; φ6 as a penalty, see the module docs).

@@ -17,7 +17,6 @@ use marc_controller::safety::{
     AllowedContact, FilterConfig, FilterInput, Obstacle, SHIPPED_COLLISION_MODEL, SafetyFilter,
 };
 use marc_controller::stages::protect::obstacle_shape;
-use marc_controller::task::TaskId;
 use marc_controller::task::spec::Exchange;
 use marc_ik::{ARM_DOF, ArmModel, Link, ToolFrame};
 
@@ -57,7 +56,8 @@ impl TrainingFilter {
         let obstacles = scene
             .fixed
             .iter()
-            .filter(|f| f.role != FixedRole::Floor && scene.task != TaskId::BoxTransport)
+            // Fixed in the world, they stay put in the base frame only while the base stands.
+            .filter(|f| f.role != FixedRole::Floor && !scene.task.spec().base_drives())
             .take(marc_controller::frames::FRAME_OBSTACLES)
             .map(|f| {
                 let t = f.pose.translation.vector;
