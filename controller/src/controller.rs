@@ -21,7 +21,7 @@ use crate::phase::{ArmState, Phase, Side};
 use crate::policy::ParamError;
 use crate::safety::geometry::Capsule;
 use crate::safety::{FilterConfig, SHIPPED_COLLISION_MODEL, SafetyFilter};
-use crate::stages::decide::Policies;
+use crate::stages::decide::{ExternalActions, Policies};
 use crate::stages::protect::{Proposal, protect};
 use crate::stages::{command, phases, propose};
 use crate::task::hooks::Context;
@@ -145,6 +145,20 @@ impl<'a> Controller<'a> {
         self.filter_enabled = enabled;
     }
 
+    /// Decides with `actions` instead of the bundle's networks from the next decision cycle on,
+    /// until set to `None` ([`reset`](Self::reset) keeps it): an adversary that tests that
+    /// safety does not depend on the policy, or a policy run elsewhere. The phase machine, the
+    /// IK lines, the safety filter and every check stay as they are.
+    pub fn set_external_actions(&mut self, actions: Option<ExternalActions>) {
+        self.policies.set_external(actions);
+    }
+
+    /// The next accepted frame's cycle is a decision cycle (the policies run every
+    /// `decimation` cycles from the reset).
+    pub fn decides_next(&self) -> bool {
+        self.cycle.is_multiple_of(self.decimation.max(1) as u64)
+    }
+
     /// Task 4: the arms hold above their handles while the base closes in (see
     /// [`crate::task::box_transport::CLOSING_SPEED_M_S`]).
     pub fn box_closing(&self) -> bool {
@@ -181,6 +195,7 @@ impl<'a> Controller<'a> {
             }
         };
         let mut faults = Faults::NONE;
+        let policy_step = self.decides_next();
         let view = CycleView::new(checked, self.filter.arms(), self.spec);
         let motion = MotionLimits {
             arms: self.filter.arms(),
@@ -192,7 +207,6 @@ impl<'a> Controller<'a> {
         let task = self.task_state.hooks_mut();
         let may_start = task.before_phases(&cx, &mut self.arms, &mut faults);
         phases::advance(&cx, task, &mut self.arms, may_start);
-        let policy_step = self.cycle.is_multiple_of(self.decimation.max(1) as u64);
         if policy_step {
             self.policies.decide(&view, &mut self.arms, &mut self.actions, &mut self.wheels, &mut faults);
         }

@@ -49,6 +49,7 @@ pub mod task;
 pub use controller::{Controller, ControllerError};
 pub use frames::{CommandFrame, CycleStatus, Faults, SensorFrame};
 pub use marc_ik as ik;
+pub use stages::decide::ExternalActions;
 
 use marc_ik::{ArmModel, ModelError, Real};
 

@@ -94,3 +94,47 @@ pub fn seeded_checkpoint_with_hidden(task: TaskId, seed: u64, hidden: usize) -> 
         rng_state: [rng.next_u64(), rng.next_u64(), rng.next_u64(), rng.next_u64()],
     }
 }
+
+/// Weight scale of [`with_random_networks`]: weights uniform in ±`RANDOM_NET_GAIN`/√fan-in,
+/// three times the usual initialisation, so that hidden units and outputs saturate: an agent
+/// that pushes hard, one way, for long stretches (i.i.d. noise averages out instead).
+pub const RANDOM_NET_GAIN: f64 = 3.0;
+
+/// `bundle` with each agent's network replaced by a seeded random one (weights and biases
+/// uniform in ±[`RANDOM_NET_GAIN`]/√fan-in), everything else kept: its normalisers, action
+/// scales, timing and filter and phase parameters. The adversary of `marc eval --policy
+/// random-net`: a policy as bad as a bundle can be while the controller still loads it.
+pub fn with_random_networks(bundle: &[u8], seed: u64) -> Result<Vec<u8>, crate::ExportError> {
+    use marc_controller::bundle::{Bundle, bundle_len, write_bundle};
+    let parsed = Bundle::parse(bundle).map_err(crate::ExportError::Bundle)?;
+    let mut rng = Rng::new(seed);
+    let params: Vec<Vec<u8>> = parsed
+        .payload
+        .agents
+        .iter()
+        .map(|agent| {
+            let outputs = agent.role.action_dim();
+            let mut bytes = Vec::with_capacity(agent.params.len());
+            for (fan_in, count) in [
+                (OBS_DIM, POLICY_WIDTH * OBS_DIM + POLICY_WIDTH),
+                (POLICY_WIDTH, POLICY_WIDTH * POLICY_WIDTH + POLICY_WIDTH),
+                (POLICY_WIDTH, outputs * POLICY_WIDTH + outputs),
+            ] {
+                let s = RANDOM_NET_GAIN / (fan_in as f64).sqrt();
+                for _ in 0..count {
+                    bytes.extend_from_slice(&(rng.uniform(-s, s) as f32).to_le_bytes());
+                }
+            }
+            bytes
+        })
+        .collect();
+    let mut payload = parsed.payload;
+    for (agent, p) in payload.agents.iter_mut().zip(&params) {
+        agent.params = p;
+    }
+    let mut out = vec![0u8; bundle_len(&payload).map_err(crate::ExportError::Write)?];
+    let written = write_bundle(&payload, &mut out).map_err(crate::ExportError::Write)?;
+    out.truncate(written);
+    marc_controller::Controller::from_bytes(&out).map_err(crate::ExportError::Controller)?;
+    Ok(out)
+}

@@ -9,10 +9,11 @@ use std::time::Instant;
 use marc_controller::frames::{FRAME_OBSTACLES, ObstacleBox, WirePose};
 use marc_controller::selftest::{FNV64_START, fnv1a64, hash_command};
 use marc_controller::task::observation::quaternion_of;
-use marc_controller::{CommandFrame, Controller, Faults, SensorFrame};
+use marc_controller::{CommandFrame, Controller, ExternalActions, Faults, SensorFrame};
 use marc_ik::ARM_DOF;
 
 use crate::outcome::{EpisodeOutcome, Monitor};
+use crate::rng::Rng;
 use crate::robot::Geometry;
 use crate::scene::FixedRole;
 use crate::world::{CONTROL_DT_S, Command, World};
@@ -159,8 +160,54 @@ pub fn run_episode_observed(
     max_s: f64,
     mut observe: impl FnMut(&World, u32),
 ) -> (EpisodeOutcome, ControllerStats) {
-    run_episode_traced(world, controller, max_s, |w, cycle| observe(w, cycle.map_or(0, |c| c.number)))
+    run_episode_traced(world, controller, max_s, &mut Decider::Bundle, |w, cycle| {
+        observe(w, cycle.map_or(0, |c| c.number))
+    })
 }
+
+/// Who decides the agents' actions in an episode: the bundle's networks, or an adversary in
+/// their place (the controller's [`Controller::set_external_actions`]) that shows what safety
+/// owes nothing to the policy. The phase machine, IK lines, scripts and filter run as always.
+#[derive(Clone, Debug)]
+pub enum Decider {
+    /// The bundle's networks.
+    Bundle,
+    /// Every action zero: the arms move only along IK lines and scripted motions.
+    Zero,
+    /// Every action uniform over its whole range, a new draw every decision, for every agent.
+    Random(Rng),
+}
+
+impl Decider {
+    /// The uniform random adversary of episode `seed` (its own stream, apart from the scene's).
+    pub fn random(seed: u64) -> Self {
+        Decider::Random(Rng::fork(RANDOM_DECIDER_SEED, seed))
+    }
+
+    /// Sets the controller up before the cycle.
+    fn before_cycle(&mut self, controller: &mut Controller<'_>, first: bool) {
+        match self {
+            Decider::Bundle if first => controller.set_external_actions(None),
+            Decider::Bundle => {}
+            Decider::Zero if first => controller.set_external_actions(Some(ExternalActions::default())),
+            Decider::Zero => {}
+            Decider::Random(rng) if controller.decides_next() => {
+                let mut draw = || rng.uniform(-1.0, 1.0) as f32;
+                let mut actions = ExternalActions::default();
+                for v in actions.arms.iter_mut().flatten().chain(actions.wheels.iter_mut()) {
+                    *v = draw();
+                }
+                controller.set_external_actions(Some(actions));
+            }
+            Decider::Random(_) => {}
+        }
+    }
+}
+
+/// The stream [`Decider::random`] forks its episodes' streams from.
+const RANDOM_DECIDER_SEED: u64 = 0x0adf_e25a_0000_0001;
+
+/// What one control cycle of [`run_episode_traced`] read and answered.
 
 /// What one control cycle of [`run_episode_traced`] read and answered.
 #[derive(Clone, Copy)]
@@ -182,6 +229,7 @@ pub fn run_episode_traced(
     world: &mut World,
     controller: &mut Controller<'_>,
     max_s: f64,
+    decider: &mut Decider,
     mut observe: impl FnMut(&World, Option<&TracedCycle<'_, '_>>),
 ) -> (EpisodeOutcome, ControllerStats) {
     controller.reset();
@@ -191,6 +239,7 @@ pub fn run_episode_traced(
     let periods = (max_s / CONTROL_DT_S).ceil() as u32;
     for k in 0..periods {
         let frame = sensor_frame(world, k + 1);
+        decider.before_cycle(controller, k == 0);
         let t0 = Instant::now();
         let command = controller.step(&frame);
         stats.cycle_ns.push(t0.elapsed().as_nanos() as u64);

@@ -159,7 +159,12 @@ impl Monitor {
                     // dynamic episodes with no plate placed).
                     let partner_there = !spec_a.rules.places_after_partner
                         || objects[partner].is_some_and(|p| {
-                            Self::at_target(world, p, arm(partner).target_slot, arm(partner).places_at_set_yaw())
+                            Self::at_target(
+                                world,
+                                p,
+                                arm(partner).target_slot,
+                                arm(partner).places_at_set_yaw(),
+                            )
                         });
                     out.picked[a]
                         && partner_there

@@ -9,7 +9,9 @@ use clap::Args;
 use marc_controller::Controller;
 use marc_controller::task::TaskId;
 use marc_sim::env::TaskEnv;
-use marc_sim::eval::{ControllerStats, run_episode_observed};
+use marc_sim::eval::{ControllerStats, run_episode_traced};
+
+use super::policy::PolicyChoice;
 use marc_sim::picture::world_drawing;
 use marc_sim::render::{GifWriter, Image, RenderOptions, render, write_png};
 use marc_sim::world::{CONTROL_DT_S, Fidelity, World};
@@ -35,6 +37,9 @@ pub struct EvalArgs {
     /// Turn the safety filter off (the ablation).
     #[arg(long)]
     no_filter: bool,
+    /// Who decides the agents' actions: the bundle's networks or an adversary in their place.
+    #[arg(long, value_enum, default_value_t = PolicyChoice::Shipped)]
+    policy: PolicyChoice,
     /// Simulated time limit per episode, s.
     #[arg(long, default_value_t = 10.0)]
     max_time: f64,
@@ -135,8 +140,9 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
     let fidelity = Fidelity::from_name(&args.mode).ok_or_else(|| format!("unknown mode {:?}", args.mode))?;
     let mut rows = Vec::new();
     println!(
-        "evaluation, {} mode, filter {}, {} episodes per task (seeds {}..{})",
+        "evaluation, {} mode, policy {}, filter {}, {} episodes per task (seeds {}..{})",
         args.mode,
+        args.policy.name(),
         if args.no_filter { "off" } else { "on" },
         args.episodes,
         args.seed,
@@ -149,6 +155,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
     for task in tasks {
         let path = args.bundle.clone().unwrap_or_else(|| shipped_bundle(task));
         let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let bytes = args.policy.bundle(bytes).map_err(|e| format!("{}: {e}", path.display()))?;
         let mut controller =
             Controller::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
         if controller.task() != task {
@@ -173,7 +180,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             let title = |world: &World| {
                 format!("{task}, seed {seed}, t = {:.1} s ({}, controller)", world.time_s(), args.mode)
             };
-            let picture = |world: &World, cycle: u32| {
+            let mut picture = |world: &World, cycle: u32| {
                 let Some(dir) = args.render.as_ref().filter(|_| k == 0) else { return };
                 if !cycle.is_multiple_of(every) || failed.is_some() {
                     return;
@@ -202,7 +209,11 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
                     Err(e) => failed = Some(e),
                 }
             };
-            let (o, s) = run_episode_observed(env.world_mut(), &mut controller, args.max_time, picture);
+            let mut decider = args.policy.decider(seed);
+            let (o, s) =
+                run_episode_traced(env.world_mut(), &mut controller, args.max_time, &mut decider, |w, c| {
+                    picture(w, c.map_or(0, |c| c.number))
+                });
             if let Some(e) = failed {
                 return Err(e);
             }
@@ -239,7 +250,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         ns.sort_unstable();
         let mean_us = ns.iter().sum::<u64>() as f64 / ns.len().max(1) as f64 / 1000.0;
         let row = serde_json::json!({
-            "task": task.name(), "mode": args.mode, "filter": !args.no_filter, "episodes": args.episodes, "first_seed": args.seed,
+            "task": task.name(), "mode": args.mode, "policy": args.policy.name(), "filter": !args.no_filter, "episodes": args.episodes, "first_seed": args.seed,
             "pick_up": [pct(picked[0]), pct(picked[1])], "placement": [pct(placed[0]), pct(placed[1])], "success": [pct(success[0]), pct(success[1])],
             "self_collisions_per_episode": selfc as f64 / n, "object_collisions_per_episode": objc as f64 / n,
             "ik_failure_cycles": totals.ik_failures, "filter_interventions": totals.filter_interventions, "filter_fallbacks": totals.filter_fallbacks,

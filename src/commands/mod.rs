@@ -3,6 +3,7 @@
 pub mod eval;
 pub mod export;
 pub mod kinematics;
+pub mod policy;
 pub mod robot;
 pub mod sim;
 pub mod trace;

@@ -27,6 +27,8 @@ use marc_controller::phase::Phase;
 use marc_controller::{Controller, Faults};
 use marc_sim::env::TaskEnv;
 use marc_sim::eval::{ControllerStats, TracedCycle, run_episode_traced};
+
+use super::policy::PolicyChoice;
 use marc_sim::world::World;
 
 use super::eval::shipped_bundle;
@@ -50,6 +52,9 @@ pub struct TraceArgs {
     /// Turn the safety filter off (the ablation).
     #[arg(long)]
     no_filter: bool,
+    /// Who decides the agents' actions (as `marc eval --policy`).
+    #[arg(long, value_enum, default_value_t = PolicyChoice::Shipped)]
+    policy: PolicyChoice,
     /// Simulated time limit, s (the episode may end earlier, when the task is done).
     #[arg(long, default_value_t = 10.0)]
     max_time: f64,
@@ -347,6 +352,7 @@ pub fn run(args: &TraceArgs) -> Result<(), String> {
     }
     let path = args.bundle.clone().unwrap_or_else(|| shipped_bundle(task));
     let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bytes = args.policy.bundle(bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut controller = Controller::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     if controller.task() != task {
         return Err(format!("{} is a bundle for {}, not {task}", path.display(), controller.task()));
@@ -363,12 +369,17 @@ pub fn run(args: &TraceArgs) -> Result<(), String> {
     };
     let mut writer =
         TraceWriter { out: BufWriter::new(out), name, format, header: None, rows: 0, error: None };
-    let (outcome, stats) =
-        run_episode_traced(env.world_mut(), &mut controller, args.max_time, |world, cycle| {
+    let (outcome, stats) = run_episode_traced(
+        env.world_mut(),
+        &mut controller,
+        args.max_time,
+        &mut args.policy.decider(args.seed),
+        |world, cycle| {
             if let Some(cycle) = cycle {
                 writer.write(&row(world, cycle));
             }
-        });
+        },
+    );
     if let Some(e) = writer.error {
         return Err(e);
     }

@@ -28,6 +28,20 @@ impl<'a, const OUT: usize> AgentPolicy<'a, OUT> {
         })
     }
 
+    /// The command for an external action `fractions` of the action range: each entry clamped
+    /// to [−1, 1] and scaled by the bundle's action scale (the range tanh gives a network), or
+    /// `None` when an entry is not finite.
+    fn act_external(&self, fractions: &[f32; OUT]) -> Option<[f32; OUT]> {
+        let mut command = [0.0f32; OUT];
+        for ((c, &u), s) in command.iter_mut().zip(fractions).zip(self.decoder.scale().iter()) {
+            if !u.is_finite() {
+                return None;
+            }
+            *c = u.clamp(-1.0, 1.0) * s;
+        }
+        Some(command)
+    }
+
     /// The decoded action, or `None` when anything on the way was not finite.
     fn act(&self, obs: &[f32; OBS_DIM], scratch: &mut MlpScratch<POLICY_WIDTH>) -> Option<[f32; OUT]> {
         let x = self.normalizer.apply(obs).ok()?;
@@ -36,12 +50,26 @@ impl<'a, const OUT: usize> AgentPolicy<'a, OUT> {
     }
 }
 
+/// Actions given from outside in place of the networks' (an adversary that tests the safety
+/// filter, a policy run elsewhere), as fractions of each action's range: entry `j` of an agent
+/// becomes `clamp(u_j, −1, 1)` × the bundle's action scale `j`, the range `tanh` gives a
+/// network. A non-finite entry faults as a network's would.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ExternalActions {
+    /// Each arm's joint increments, `[left, right]`.
+    pub arms: [[f32; ARM_ACTION_DIM]; 2],
+    /// The wheels' steer angles and speeds (used where the task drives the base).
+    pub wheels: [f32; WHEEL_ACTION_DIM],
+}
+
 /// The task's policies: one per arm, and the wheels' where the task drives the base.
 #[derive(Clone, Debug)]
 pub struct Policies<'a> {
     arms: [AgentPolicy<'a, ARM_ACTION_DIM>; 2],
     wheels: Option<AgentPolicy<'a, WHEEL_ACTION_DIM>>,
     scratch: MlpScratch<POLICY_WIDTH>,
+    /// Used in place of the networks while set.
+    external: Option<ExternalActions>,
 }
 
 impl<'a> Policies<'a> {
@@ -63,7 +91,13 @@ impl<'a> Policies<'a> {
             Some(r) => Some(AgentPolicy::new(r).map_err(ControllerError::Policy)?),
             None => None,
         };
-        Ok(Policies { arms, wheels, scratch: MlpScratch::new() })
+        Ok(Policies { arms, wheels, scratch: MlpScratch::new(), external: None })
+    }
+
+    /// Decides with `actions` instead of the networks from the next decision on (`None`: the
+    /// networks again).
+    pub fn set_external(&mut self, actions: Option<ExternalActions>) {
+        self.external = actions;
     }
 
     /// The task drives the base.
@@ -101,8 +135,11 @@ impl<'a> Policies<'a> {
                 Side::Left => AgentRole::LeftArm,
                 Side::Right => AgentRole::RightArm,
             };
-            let obs = build_observation(role, &inputs);
-            let action = side.of(&self.arms).act(&obs, &mut self.scratch);
+            let policy = side.of(&self.arms);
+            let action = match &self.external {
+                Some(external) => policy.act_external(side.of(&external.arms)),
+                None => policy.act(&build_observation(role, &inputs), &mut self.scratch),
+            };
             let arm = side.of_mut(arms);
             match action {
                 Some(inc) => arm.increment = inc,
@@ -117,9 +154,12 @@ impl<'a> Policies<'a> {
         actions.left = left.increment;
         actions.right = right.increment;
         if let Some(policy) = &self.wheels {
-            let obs = build_observation(AgentRole::Wheels, &inputs);
             let driving = arms.iter().all(|s| s.phase == Phase::Approach);
-            match policy.act(&obs, &mut self.scratch) {
+            let action = match &self.external {
+                Some(external) => policy.act_external(&external.wheels),
+                None => policy.act(&build_observation(AgentRole::Wheels, &inputs), &mut self.scratch),
+            };
+            match action {
                 Some(w) if driving => *wheels = w,
                 Some(_) => *wheels = [0.0; WHEEL_ACTION_DIM],
                 None => {

@@ -54,9 +54,10 @@
 //!   the last 100; a second run, after the receipt's reachability check changed to the
 //!   controller's final receive line, learnt the pick later and ended at 20 % (0 %): the
 //!   hand-over is learnt, but not yet reliably within 2 M steps.
-//! - Task 3's grasp points are the bolt's halves ([`marc_controller::task::predicates::bolt_half_point`]),
-//!   as the controller grasps it: `d_O` of the right arm is to its half of the bolt in the left
-//!   gripper.
+//! - Every arm's grasp point is the controller's ([`marc_controller::task::spec::GraspPoint`]):
+//!   task 3's are the bolt's halves, 25 mm from its centre for the left gripper and 30 mm for
+//!   the right one, away from the left fingers; `d_O` of the right arm is to its half of the
+//!   bolt in the left gripper.
 //! - Task 4's `d_T` for the wheel agent is the mean of both arms' distances to their handles;
 //!   `d_{o,o'}` is how far the box moved during the step (m).
 
