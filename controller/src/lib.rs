@@ -17,6 +17,8 @@
 //!
 //! What the cycle is built on:
 //! - [`frames`]: the sensor and command frames, fault bits, wire sizes;
+//! - [`wire`]: those frames on a byte stream (hardware in the loop): header, CRC-32, COBS
+//!   framing, a byte-at-a-time decoder that resynchronises and counts its drops;
 //! - [`bundle`]: the policy bundle (format, checks with located errors, writer);
 //! - [`policy`]: fixed-size MLPs over in-place weights, normalisation, action decoding;
 //! - [`safety`]: the QP safety filter: proximity geometry, the collision model, the
@@ -45,6 +47,7 @@ pub mod safety;
 pub mod selftest;
 pub mod stages;
 pub mod task;
+pub mod wire;
 
 pub use controller::{Controller, ControllerError};
 pub use frames::{CommandFrame, CycleStatus, Faults, SensorFrame};
