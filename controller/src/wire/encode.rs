@@ -64,7 +64,7 @@ fn encode_payload<T: Serialize + ?Sized>(
     payload: &T,
     out: &mut [u8],
 ) -> Result<usize, EncodeError> {
-    // The unstuffed frame; at most 364 bytes of stack.
+    // The unstuffed frame, on the stack (MAX_FRAME_LEN, 364 bytes).
     let mut raw = [0u8; MAX_FRAME_LEN];
     let [m0, m1] = MAGIC;
     let [s0, s1, s2, s3] = sequence.to_le_bytes();

@@ -123,6 +123,8 @@ fn sizes_are_pinned() {
     assert_eq!(COMMAND_MAX_ENCODED_LEN, 185);
     assert_eq!(RESET_ENCODED_LEN, 15);
     assert_eq!(MAX_ENCODED_LEN, SENSOR_MAX_ENCODED_LEN);
+    // The frame buffer and about 80 bytes of state (WIRE.md).
+    assert!(core::mem::size_of::<Decoder>() <= 440, "{}", core::mem::size_of::<Decoder>());
 }
 
 #[test]
@@ -363,16 +365,17 @@ fn lost_delimiters() {
 
     // Both lost: a and b run together and are dropped as one; c decodes.
     let mut stream = Stream::new();
+    push_encoded(&mut stream, 0, &Message::Reset);
     stream.extend_from_slice(&a[..a.len() - 1]).unwrap();
     stream.extend_from_slice(&b[1..]).unwrap();
     stream.extend_from_slice(&c).unwrap();
     let mut d = Decoder::new();
     let out = decode_all(&mut d, &stream);
-    assert_eq!(out.len(), 2, "{out:?}");
-    assert!(out[0].is_err());
-    assert_eq!(out[1].clone().map(|f| f.sequence), Ok(3));
+    assert_eq!(out.len(), 3, "{out:?}");
+    assert_eq!(out[1], Err(DropReason::BadCrc), "two short frames fit the buffer");
+    assert_eq!(out[2].clone().map(|f| f.sequence), Ok(3));
     // The link sequence tells how many frames the one drop cost.
-    assert_eq!(d.stats().missing, 0);
+    assert_eq!((d.stats().total_dropped(), d.stats().missing), (1, 2));
 }
 
 #[test]
