@@ -106,7 +106,7 @@ fn only_drop(bytes: &[u8]) -> DropReason {
     let mut d = Decoder::new();
     let out = decode_all(&mut d, bytes);
     assert_eq!(out.len(), 1, "{out:?}");
-    let reason = out[0].clone().unwrap_err();
+    let reason = out[0].unwrap_err();
     assert_eq!(d.stats().dropped(reason), 1);
     assert_eq!(d.stats().total_dropped(), 1);
     assert_eq!(d.stats().decoded, 0);
@@ -131,7 +131,7 @@ fn sizes_are_pinned() {
 fn worst_case_frames_fit_their_bounds_exactly() {
     let mut buf = [0u8; MAX_ENCODED_LEN + 8];
     let n = encode_sensor(0x0101_0101, &worst_sensor(), &mut buf).unwrap();
-    assert!(n <= SENSOR_MAX_ENCODED_LEN && n >= SENSOR_MAX_ENCODED_LEN - 1, "{n}");
+    assert!((SENSOR_MAX_ENCODED_LEN - 1..=SENSOR_MAX_ENCODED_LEN).contains(&n), "{n}");
     let n = encode_command(0x0101_0101, &worst_command(), &mut buf).unwrap();
     assert_eq!(n, COMMAND_MAX_ENCODED_LEN);
     assert_eq!(encode_reset(7, &mut buf), Ok(RESET_ENCODED_LEN));
@@ -181,7 +181,7 @@ fn every_kind_round_trips() {
     let out = decode_all(&mut d, &stream);
     assert_eq!(out.len(), messages.len());
     for (i, (got, m)) in out.iter().zip(&messages).enumerate() {
-        let frame = got.clone().unwrap();
+        let frame = got.unwrap();
         assert_eq!(frame.sequence, (u32::MAX - 3).wrapping_add(i as u32));
         assert_eq!(&frame.message, m);
     }
@@ -322,9 +322,9 @@ fn resync_after_garbage_and_fragments() {
     let mut d = Decoder::new();
     let out = decode_all(&mut d, &stream);
     assert_eq!(out.len(), 3, "{out:?}");
-    assert_eq!(out[0].clone().map(|f| f.sequence), Ok(1));
+    assert_eq!(out[0].map(|f| f.sequence), Ok(1));
     assert!(out[1].is_err());
-    assert_eq!(out[2].clone().map(|f| f.sequence), Ok(2));
+    assert_eq!(out[2].map(|f| f.sequence), Ok(2));
     assert_eq!((d.stats().decoded, d.stats().total_dropped()), (2, 1));
 }
 
@@ -373,7 +373,7 @@ fn lost_delimiters() {
     let out = decode_all(&mut d, &stream);
     assert_eq!(out.len(), 3, "{out:?}");
     assert_eq!(out[1], Err(DropReason::BadCrc), "two short frames fit the buffer");
-    assert_eq!(out[2].clone().map(|f| f.sequence), Ok(3));
+    assert_eq!(out[2].map(|f| f.sequence), Ok(3));
     // The link sequence tells how many frames the one drop cost.
     assert_eq!((d.stats().total_dropped(), d.stats().missing), (1, 2));
 }
