@@ -10,7 +10,10 @@
 //! - [`decode`](mod@decode): [`parse`] of one unstuffed frame, the streaming [`Decoder`] fed
 //!   a byte at a time, its [`DropReason`]s and [`LinkStats`].
 //!
-//! Nothing here allocates or panics, on any input.
+//! Nothing here allocates. The decoder cannot panic on any input: built into the firmware's
+//! `panic_never` image at its settings (thumbv7em, opt-level "s", LTO), `Decoder::push` adds no
+//! panic path. The encoder's one left is a bounds check inside postcard's varint writer that
+//! the optimiser keeps and no value reaches (a u32 has at most five 7-bit groups).
 
 pub mod decode;
 pub mod encode;
