@@ -41,6 +41,9 @@ pub struct EpisodeOutcome {
     pub self_collisions: u32,
     /// Per arm: object collisions that began during the episode.
     pub object_collisions: [u32; 2],
+    /// Per arm: contacts with a fixed body (an obstacle of the sensor frame) that began during
+    /// the episode (part of `object_collisions`).
+    pub fixed_collisions: [u32; 2],
     /// The base touched the box or a fixed body (task 4), times.
     pub base_collisions: u32,
     /// Simulated time, s.
@@ -65,6 +68,7 @@ pub struct Monitor {
     box_start_z: f64,
     in_self_collision: bool,
     in_object_collision: [bool; 2],
+    in_fixed_collision: [bool; 2],
     in_base_collision: bool,
     periods: u32,
     /// Control periods the placement conditions have held in a row (settled objects).
@@ -84,6 +88,7 @@ impl Monitor {
             box_start_z,
             in_self_collision: false,
             in_object_collision: [false; 2],
+            in_fixed_collision: [false; 2],
             in_base_collision: false,
             periods: 0,
             settled: 0,
@@ -182,6 +187,7 @@ impl Monitor {
             out.self_collisions += starts(c.self_collision(), &mut self.in_self_collision);
             for arm in 0..2 {
                 out.object_collisions[arm] += starts(c.arm_object[arm], &mut self.in_object_collision[arm]);
+                out.fixed_collisions[arm] += starts(c.arm_fixed[arm], &mut self.in_fixed_collision[arm]);
             }
             out.base_collisions += starts(c.base_object, &mut self.in_base_collision);
         }

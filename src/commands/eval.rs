@@ -149,7 +149,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         args.seed + args.episodes
     );
     println!(
-        "| task | pick-up L / R (%) | placement L / R (%) | success L / R (%) | self-collisions / episode | object collisions / episode | IK failures | filter interventions / fallbacks (cycles) | cycle µs mean / p99 / max |"
+        "| task | pick-up L / R (%) | placement L / R (%) | success L / R (%) | self-collisions / episode | object collisions / episode (of them with obstacles) | IK failures | filter interventions / fallbacks (cycles) | cycle µs mean / p99 / max |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
     for task in tasks {
@@ -166,7 +166,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         let started = Instant::now();
         let mut totals = ControllerStats::default();
         let (mut picked, mut placed, mut success) = ([0u64; 2], [0u64; 2], [0u64; 2]);
-        let (mut selfc, mut objc) = (0u64, 0u64);
+        let (mut selfc, mut objc, mut fixedc) = (0u64, 0u64, 0u64);
         let every = (args.render_every / marc_sim::world::CONTROL_DT_S).round().max(1.0) as u32;
         if let Some(dir) = &args.render {
             std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -243,6 +243,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             }
             selfc += u64::from(o.self_collisions);
             objc += u64::from(o.object_collisions[0] + o.object_collisions[1] + o.base_collisions);
+            fixedc += u64::from(o.fixed_collisions[0] + o.fixed_collisions[1]);
         }
         let n = args.episodes.max(1) as f64;
         let pct = |v: u64| 100.0 * v as f64 / n;
@@ -253,13 +254,14 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             "task": task.name(), "mode": args.mode, "policy": args.policy.name(), "filter": !args.no_filter, "episodes": args.episodes, "first_seed": args.seed,
             "pick_up": [pct(picked[0]), pct(picked[1])], "placement": [pct(placed[0]), pct(placed[1])], "success": [pct(success[0]), pct(success[1])],
             "self_collisions_per_episode": selfc as f64 / n, "object_collisions_per_episode": objc as f64 / n,
+            "obstacle_collisions_per_episode": fixedc as f64 / n,
             "ik_failure_cycles": totals.ik_failures, "filter_interventions": totals.filter_interventions, "filter_fallbacks": totals.filter_fallbacks,
             "cycle_us": {"mean": mean_us, "p99": percentile(&ns, 0.99), "max": percentile(&ns, 1.0)},
             "wall_s": started.elapsed().as_secs_f64(), "bundle": path.display().to_string(),
             "command_hash": format!("{:016x}", totals.command_hash),
         });
         println!(
-            "| {task} | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} / {:.0} | {:.2} | {:.2} | {} | {} / {} | {:.1} / {:.1} / {:.1} |",
+            "| {task} | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} / {:.0} | {:.2} | {:.2} ({:.2}) | {} | {} / {} | {:.1} / {:.1} / {:.1} |",
             pct(picked[0]),
             pct(picked[1]),
             pct(placed[0]),
@@ -268,6 +270,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             pct(success[1]),
             selfc as f64 / n,
             objc as f64 / n,
+            fixedc as f64 / n,
             totals.ik_failures,
             totals.filter_interventions,
             totals.filter_fallbacks,

@@ -13,6 +13,36 @@ pub const ARM_BODIES: usize = 8;
 pub const GRIPPER_BODY: usize = 7;
 /// Static bodies of the shipped robot.
 pub const STATIC_BODIES: usize = 5;
+/// Bodies of one arm (indices into [`CollisionModelSpec::arm_bodies`]: links 1-7, then the
+/// gripper with its fingers) below this index are the upper arm (links 1-2).
+pub const UPPER_ARM_BODIES: usize = 2;
+/// Bodies of one arm from this index on are the wrist and hand (links 5-7, the gripper).
+pub const FIRST_WRIST_BODY: usize = 4;
+
+/// Whether the safety filter keeps bodies `i` and `j` of one arm apart: the upper arm against
+/// the wrist and hand (a wrist folded back against the shoulder, the fingers against links 1-2).
+/// Those are the pairs of one arm that the URDF's collision shapes can reach within the joint
+/// limits; the harness's judge also counts the other pairs at least three joints apart, which
+/// cannot touch within the limits (sampled by `sim-harness/tests/collision_model.rs`) but whose
+/// capsule bounds could (link 5 against the gripper's bound, 7.6 cm apart at q = 0): guarding
+/// them would block a hand-over wrist that cannot collide.
+pub const fn same_arm_pair_guarded(i: usize, j: usize) -> bool {
+    let (near, far) = if i < j { (i, j) } else { (j, i) };
+    near < UPPER_ARM_BODIES && far >= FIRST_WRIST_BODY && far < ARM_BODIES
+}
+
+/// Links 1 and 2 (bodies 0 and 1) of arm `arm` (0 left, 1 right) sit on their own arm's base
+/// link and on the plate: jointed neighbours of those static bodies, never checked against
+/// them. Every other arm body × static body pair is.
+pub const fn is_mount_neighbour(arm: usize, body: usize, owner: StaticOwner) -> bool {
+    if body > 1 {
+        return false;
+    }
+    matches!(
+        (arm, owner),
+        (_, StaticOwner::BothMounts) | (0, StaticOwner::LeftMount) | (1, StaticOwner::RightMount)
+    )
+}
 
 /// A capsule along the z axis of a link frame: segment from `(0, 0, z0)` to `(0, 0, z1)`, m.
 #[derive(Clone, Copy, Debug, PartialEq)]

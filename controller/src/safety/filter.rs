@@ -12,7 +12,8 @@
 //!   a and `J` the point Jacobians at the witness points; when `d < d_safe` already the row only
 //!   forbids getting closer (`nᵀ (J_a − J_b) q̇ ≥ 0`). Zero velocity satisfies every barrier row.
 //!
-//! Pairs: left-arm bodies × right-arm bodies (all 64), each arm's bodies × the robot's static
+//! Pairs: left-arm bodies × right-arm bodies (all 64), each arm's upper arm × its own wrist and
+//! hand ([`same_arm_pair_guarded`], 8 per arm), each arm's bodies × the robot's static
 //! bodies (minus the jointed neighbours: links 1-2 on their own mount), each arm × the scene's
 //! obstacles, and a held object × everything it can touch. A pair enters when it is closer than
 //! the activation distance or than d_safe plus how far its two bodies can move this cycle (so a
@@ -28,7 +29,8 @@ use marc_ik::real;
 use marc_ik::{ARM_DOF, ArmModel, Link, LinkFrames, Real};
 
 use super::collision_model::{
-    ARM_BODIES, CollisionModelSpec, GRIPPER_BODY, STATIC_BODIES, StaticBodySpec, StaticOwner,
+    ARM_BODIES, CollisionModelSpec, GRIPPER_BODY, STATIC_BODIES, StaticBodySpec, StaticOwner, is_mount_neighbour,
+    same_arm_pair_guarded,
 };
 use super::contacts::{AllowedContact, Exemptions};
 use super::geometry::{
@@ -718,6 +720,17 @@ impl<T: Real> SafetyFilter<T> {
                 }
             }
         }
+        // Each arm with itself: bodies far enough apart along the chain (a wrist folded back,
+        // the fingers against the arm's own upper links).
+        for bodies in &arm_bodies {
+            for (i, a) in bodies.iter().enumerate() {
+                for (j, b) in bodies.iter().enumerate().skip(i + 1) {
+                    if same_arm_pair_guarded(i, j) {
+                        collect.test(a, b);
+                    }
+                }
+            }
+        }
         for ((arm, bodies), held) in arm_bodies.iter().enumerate().zip(held_bodies.iter()) {
             let others = if arm == 0 { right_bodies } else { left_bodies };
             for (a, body) in bodies.iter().enumerate() {
@@ -973,17 +986,6 @@ fn body_link(body: usize) -> Link {
         5 => Link::L6,
         _ => Link::L7,
     }
-}
-
-/// Links 1 and 2 sit on their own arm's base link and on the plate: jointed neighbours.
-fn is_mount_neighbour(arm: usize, body: usize, owner: StaticOwner) -> bool {
-    if body > 1 || body == GRIPPER_BODY {
-        return false;
-    }
-    matches!(
-        (arm, owner),
-        (_, StaticOwner::BothMounts) | (0, StaticOwner::LeftMount) | (1, StaticOwner::RightMount)
-    )
 }
 
 /// Squared Euclidean distance from `p` to the box (0 inside), m².

@@ -28,6 +28,9 @@ pub struct Contacts {
     pub self_pairs: u32,
     /// Per arm: touching a fixed body or an object it does not hold.
     pub arm_object: [bool; 2],
+    /// Per arm: touching a fixed body (the obstacles of the sensor frame: table, UGV, platform,
+    /// beam, floor), the part of `arm_object` the safety filter keeps margins from.
+    pub arm_fixed: [bool; 2],
     /// The base or a wheel touches an object or a fixed body other than the floor.
     pub base_object: bool,
     /// Per arm: the object it holds touches a fixed body, the other arm, or another object
@@ -156,7 +159,7 @@ impl ContactModel {
         for (b, part) in self.parts.iter().enumerate() {
             let shapes = &posed[b];
             if let Some(arm) = part.arm() {
-                if out.arm_object[arm] {
+                if out.arm_object[arm] && out.arm_fixed[arm] {
                     continue;
                 }
                 let fixed_hit = self.fixed.iter().any(|(f, _)| shapes.iter().any(|s| s.touches(f, 0.0)));
@@ -165,6 +168,7 @@ impl ContactModel {
                     .zip(objects)
                     .any(|(parts, o)| o.held.get(arm).is_some_and(Option::is_none) && touch(shapes, parts));
                 out.arm_object[arm] |= fixed_hit || object_hit;
+                out.arm_fixed[arm] |= fixed_hit;
             } else if !out.base_object {
                 let fixed_hit = self
                     .fixed
