@@ -2,8 +2,13 @@
 //! links, deck, torso and plate match `marc_robot.urdf`, and the gripper capsule contains the
 //! gripper body and both fingers at any opening.
 
-use marc_controller::safety::collision_model::{SHIPPED_COLLISION_MODEL, StaticBodySpec};
+use marc_controller::safety::collision_model::{
+    GRIPPER_BODY, SHIPPED_COLLISION_MODEL, StaticBodySpec, StaticOwner, is_mount_neighbour,
+    same_arm_pair_guarded,
+};
+use marc_controller::task::TaskId;
 use marc_sim::robot::{ArmSide, Geometry, load_shipped, pose_of};
+use marc_sim::world::{ContactModel, RobotGeometry, RobotPart, RobotState};
 use nalgebra::Vector3;
 
 const TOL: f64 = 1e-12;
@@ -146,4 +151,110 @@ fn wheel_specs_match_the_urdf() {
         assert!((-spec.steer_limit - w.steer.limits.lower).abs() < TOL, "{corner:?} steer limit");
         assert!((spec.speed_limit - w.drive.limits.velocity).abs() < TOL, "{corner:?} speed limit");
     }
+}
+
+/// Which filter body a robot part is, as the filter's pair rules see it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum FilterBody {
+    /// Arm `arm`'s moving body `body` (links 1-7, then the gripper with its fingers).
+    Moving { arm: usize, body: usize },
+    /// Arm `arm`'s base link, a static body of its mount.
+    Mount { arm: usize },
+    /// The torso (column and plate) or the base's deck.
+    Platform,
+    /// Not in the filter's model.
+    Unmodelled,
+}
+
+fn filter_body(part: RobotPart) -> FilterBody {
+    match part {
+        RobotPart::ArmLink(arm, 0) => FilterBody::Mount { arm },
+        RobotPart::ArmLink(arm, k) => FilterBody::Moving { arm, body: k - 1 },
+        RobotPart::Gripper(arm) | RobotPart::Finger(arm, _) => FilterBody::Moving { arm, body: GRIPPER_BODY },
+        RobotPart::Torso | RobotPart::Base => FilterBody::Platform,
+        RobotPart::Wheel(_) => FilterBody::Unmodelled,
+    }
+}
+
+/// Whether the filter keeps the pair apart (before a task's contact exemptions).
+fn guarded(a: FilterBody, b: FilterBody) -> bool {
+    use FilterBody::*;
+    match (a, b) {
+        (Moving { arm: x, body: i }, Moving { arm: y, body: j }) => x != y || same_arm_pair_guarded(i, j),
+        (Moving { arm, body }, Mount { arm: owner }) | (Mount { arm: owner }, Moving { arm, body }) => {
+            let mount = if owner == 0 { StaticOwner::LeftMount } else { StaticOwner::RightMount };
+            !is_mount_neighbour(arm, body, mount)
+        }
+        // The deck and the torso column are checked against every arm body (the plate, under
+        // both mounts, against links 3 on).
+        (Moving { .. }, Platform) | (Platform, Moving { .. }) => true,
+        // Both fixed to the torso, 0.44 m apart: they never move.
+        (Mount { .. }, Mount { .. }) => true,
+        _ => false,
+    }
+}
+
+/// One definition of what may not touch: every pair the judge counts as a self-collision is
+/// kept apart by the safety filter, or cannot touch within the joint limits (sampled here), or
+/// is a listed gap. The gap: the wheels are not in the filter's collision model yet (adding
+/// them changes the robot model hash every bundle carries).
+#[test]
+fn the_judges_self_collision_pairs_are_guarded_by_the_filter() {
+    let robot = load_shipped().expect("shipped URDF");
+    let geometry = RobotGeometry::from_description(&robot).expect("geometry");
+    let scene = marc_sim::scene::load_shipped(TaskId::BoltPickPlace).expect("scene");
+    let model = ContactModel::new(&geometry, &scene);
+    let parts: Vec<RobotPart> = geometry.bodies().iter().map(|b| b.part).collect();
+    let mut unguarded_same_arm = Vec::new();
+    let mut gaps = Vec::new();
+    for &(i, j) in model.self_pairs() {
+        let (a, b) = (filter_body(parts[i]), filter_body(parts[j]));
+        if guarded(a, b) {
+            continue;
+        }
+        match (parts[i].arm(), parts[j].arm()) {
+            (Some(x), Some(y)) if x == y => unguarded_same_arm.push((i, j)),
+            _ => gaps.push((parts[i], parts[j])),
+        }
+    }
+    assert!(
+        gaps.iter().all(|(a, b)| matches!(a, RobotPart::Wheel(_)) || matches!(b, RobotPart::Wheel(_))),
+        "{gaps:?}"
+    );
+    // 4 wheels × (7 links + gripper + 2 fingers) × 2 arms.
+    assert_eq!(gaps.len(), 80, "{gaps:?}");
+    assert!(!unguarded_same_arm.is_empty());
+    // The unguarded pairs of one arm never touch at 20,000 seeded random configurations within
+    // the joint limits, fingers open (the most they reach).
+    let (lo, hi) = (*geometry.arms()[0].lower_limits(), *geometry.arms()[0].upper_limits());
+    let mut rng = marc_sim::rng::Rng::new(20261221);
+    let mut poses = Vec::new();
+    let mut guarded_same_arm_touches = 0u32;
+    for _ in 0..20_000 {
+        let mut state = RobotState {
+            base: [0.0; 3],
+            arm_q: [[0.0; 7]; 2],
+            finger_opening: [geometry.finger_limit(); 2],
+            steer: [0.0; 4],
+            wheel_speed: [0.0; 4],
+        };
+        for q in state.arm_q.iter_mut() {
+            for (j, v) in q.iter_mut().enumerate() {
+                *v = rng.uniform(lo[j], hi[j]);
+            }
+        }
+        geometry.poses(&state, &mut poses);
+        for pair in model.touching_self_pairs(&poses) {
+            let same_arm = parts[pair.0].arm().is_some() && parts[pair.0].arm() == parts[pair.1].arm();
+            guarded_same_arm_touches += u32::from(same_arm && !unguarded_same_arm.contains(&pair));
+            assert!(
+                !unguarded_same_arm.contains(&pair),
+                "{:?} touch at {:?}",
+                (parts[pair.0], parts[pair.1]),
+                state.arm_q
+            );
+        }
+    }
+    // The sampling does reach a wrist folded back against its own shoulder (guarded pairs touch).
+    assert!(guarded_same_arm_touches > 0);
 }

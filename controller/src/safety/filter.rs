@@ -29,8 +29,8 @@ use marc_ik::real;
 use marc_ik::{ARM_DOF, ArmModel, Link, LinkFrames, Real};
 
 use super::collision_model::{
-    ARM_BODIES, CollisionModelSpec, GRIPPER_BODY, STATIC_BODIES, StaticBodySpec, StaticOwner, is_mount_neighbour,
-    same_arm_pair_guarded,
+    ARM_BODIES, CollisionModelSpec, GRIPPER_BODY, STATIC_BODIES, StaticBodySpec, StaticOwner,
+    is_mount_neighbour, same_arm_pair_guarded,
 };
 use super::contacts::{AllowedContact, Exemptions};
 use super::geometry::{
