@@ -176,7 +176,9 @@ impl<'a> Controller<'a> {
             Ok(checked) => checked,
             Err(faults) => {
                 self.last_base = [0.0; 3];
-                self.last_command = command::hold(frame, &self.last_command, &self.arms, faults);
+                let accepted_before = self.cycle > 0;
+                self.last_command =
+                    command::hold(frame, &self.last_command, accepted_before, &self.arms, faults);
                 return self.last_command;
             }
         };

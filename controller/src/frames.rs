@@ -47,7 +47,7 @@ pub struct ObstacleBox {
 /// One cycle's sensor data.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, MaxSize)]
 pub struct SensorFrame {
-    /// Strictly increasing frame number.
+    /// Frame number, one more per frame; wraps past `u32::MAX` (compared as a serial number).
     pub sequence: u32,
     /// When the data was sampled, µs on a monotonic clock.
     pub timestamp_us: u64,
@@ -67,9 +67,11 @@ pub struct SensorFrame {
     pub obstacle_count: u8,
 }
 
-/// Faults: one bit each; [`Faults::NONE`] when the cycle was clean. Input faults give the hold
-/// command for that cycle only; `IK_FAILED` and `POLICY_NON_FINITE` also latch the arm's
-/// phase in [`Phase::Hold`] until [`crate::Controller::reset`].
+/// Faults: one bit each; [`Faults::NONE`] when the cycle was clean. The frame gate's faults
+/// ([`crate::gate::GATE_FAULTS`]) give the hold command for that cycle only (the gate's rules
+/// and bounds: [`crate::gate`]); `IK_FAILED` and `POLICY_NON_FINITE` also latch the arm's
+/// phase in [`Phase::Hold`] until [`crate::Controller::reset`]. Bits are never renumbered: new
+/// ones take the next free bit (the C ABI mirrors them).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
 pub struct Faults(pub u32);
 
@@ -81,11 +83,13 @@ impl Faults {
     /// A joint angle more than 0.05 rad outside its limits (a sensor fault: the arm cannot be
     /// there).
     pub const JOINT_OUT_OF_RANGE: Faults = Faults(1 << 1);
-    /// The sequence number did not increase.
+    /// The sequence number did not increase (serial-number arithmetic: it may wrap past
+    /// `u32::MAX`).
     pub const SEQUENCE_NOT_INCREASING: Faults = Faults(1 << 2);
     /// The timestamp did not advance (stale data).
     pub const STALE_TIMESTAMP: Faults = Faults(1 << 3);
-    /// The timestamp advanced by more than three control periods (missed frames).
+    /// The timestamp advanced by more than three control periods (missed frames, or a clock
+    /// glitch).
     pub const TIMESTAMP_JUMP: Faults = Faults(1 << 4);
     /// An object moved faster than [`crate::gate::MAX_OBJECT_SPEED_M_S`] since the last
     /// frame (a perception glitch).
@@ -100,9 +104,15 @@ impl Faults {
     pub const POLICY_NON_FINITE: Faults = Faults(1 << 9);
     /// More pairs were close than fit the filter's QP (a warning: the nearest were kept).
     pub const PAIRS_TRUNCATED: Faults = Faults(1 << 10);
+    /// A joint speed above [`crate::gate::MAX_JOINT_SPEED_FACTOR`] times the joint's speed
+    /// limit (a sensor fault: the drives cannot move that fast).
+    pub const JOINT_SPEED_IMPLAUSIBLE: Faults = Faults(1 << 11);
+    /// The sequence number advanced by more frames than the time since the reference holds
+    /// (a counter glitch).
+    pub const SEQUENCE_JUMP: Faults = Faults(1 << 12);
 
     /// Names of the bits, in bit order, for messages.
-    pub const NAMES: [&'static str; 11] = [
+    pub const NAMES: [&'static str; 13] = [
         "non-finite input",
         "joint out of range",
         "sequence not increasing",
@@ -114,6 +124,8 @@ impl Faults {
         "IK failed",
         "policy non-finite",
         "pairs truncated",
+        "joint speed implausible",
+        "sequence jump",
     ];
 
     /// Whether any bit of `other` is set.

@@ -88,14 +88,11 @@ fn assert_hold(edit: impl Fn(&mut SensorFrame, &SensorFrame), fault: Faults) {
     assert_eq!(cmd.arm_qdot, [[0.0; 7]; 2], "hold commands no motion");
     assert_eq!(cmd.status.filter_outcome, 4);
     assert!(cmd.arm_q_target.iter().flatten().all(|x| x.is_finite()), "never a NaN target");
-    // The next good frame is accepted again (input faults do not latch). A jump re-anchors
-    // the stream: the next frame follows the jumped one.
+    // The next good frame is accepted again (input faults do not latch, and a refused frame
+    // does not move the gate's reference).
     let mut after = next;
-    after.sequence = next.sequence.max(bad.sequence) + 1;
-    after.timestamp_us = next.timestamp_us.max(bad.timestamp_us) + 10_000;
-    if fault == Faults::OBJECT_JUMP {
-        after.objects = bad.objects;
-    }
+    after.sequence += 1;
+    after.timestamp_us += 10_000;
     let cmd = c.step(&after);
     assert_eq!(cmd.status.faults, Faults::NONE, "after {fault:?}: {:?}", cmd.status);
 }
@@ -109,6 +106,8 @@ fn bad_frames_give_the_hold_command_and_their_fault() {
     assert_hold(|f, p| f.sequence = p.sequence, Faults::SEQUENCE_NOT_INCREASING);
     assert_hold(|f, p| f.timestamp_us = p.timestamp_us, Faults::STALE_TIMESTAMP);
     assert_hold(|f, p| f.timestamp_us = p.timestamp_us + 40_000, Faults::TIMESTAMP_JUMP);
+    assert_hold(|f, p| f.sequence = p.sequence + 3, Faults::SEQUENCE_JUMP);
+    assert_hold(|f, _| f.arm_qdot[1][4] = 1e30, Faults::JOINT_SPEED_IMPLAUSIBLE);
     assert_hold(|f, _| f.objects[0].position[0] += 0.5, Faults::OBJECT_JUMP);
     assert_hold(|f, _| f.obstacle_count = FRAME_OBSTACLES as u8 + 1, Faults::BAD_OBSTACLE);
     assert_hold(|f, _| f.obstacles[0].half_extents[1] = -0.1, Faults::BAD_OBSTACLE);
@@ -127,7 +126,8 @@ fn after_a_jump_the_stream_re_anchors() {
     let mut c = controller(GOLDEN_TWO_ARM);
     let mut f = selftest::first_frame(c.task(), &left());
     assert!(c.step(&f).status.faults.is_empty());
-    // 200 ms of lost frames: one held cycle, then the stream goes on from the new time.
+    // 200 ms of lost frames: one held cycle (the gate re-anchors on the second frame of the
+    // resumed stream), then the stream goes on from the new time.
     f.sequence += 20;
     f.timestamp_us += 200_000;
     assert_eq!(c.step(&f).status.faults, Faults::TIMESTAMP_JUMP);

@@ -29,13 +29,15 @@ const _: () = {
     assert!(MARC_FRAME_OBJECTS == FRAME_OBJECTS);
     assert!(MARC_FRAME_TARGETS == FRAME_TARGETS);
     assert!(MARC_FRAME_OBSTACLES == FRAME_OBSTACLES);
+    // The header's word for the joint-speed bound.
+    assert!(marc_controller::gate::MAX_JOINT_SPEED_FACTOR == 2.0);
 };
 
 /// Fault bit: a NaN or infinite number in the frame.
 pub const MARC_FAULT_NON_FINITE_INPUT: u32 = 1 << 0;
 /// Fault bit: a joint angle more than 0.05 rad outside its limits.
 pub const MARC_FAULT_JOINT_OUT_OF_RANGE: u32 = 1 << 1;
-/// Fault bit: the sequence number did not increase.
+/// Fault bit: the sequence number did not increase (compared as a serial number: it may wrap).
 pub const MARC_FAULT_SEQUENCE_NOT_INCREASING: u32 = 1 << 2;
 /// Fault bit: the timestamp did not advance (stale data).
 pub const MARC_FAULT_STALE_TIMESTAMP: u32 = 1 << 3;
@@ -54,6 +56,10 @@ pub const MARC_FAULT_IK_FAILED: u32 = 1 << 8;
 pub const MARC_FAULT_POLICY_NON_FINITE: u32 = 1 << 9;
 /// Fault bit (a warning): more pairs were close than fit the filter's QP; the nearest were kept.
 pub const MARC_FAULT_PAIRS_TRUNCATED: u32 = 1 << 10;
+/// Fault bit: a joint speed above twice the joint's speed limit (a sensor fault).
+pub const MARC_FAULT_JOINT_SPEED_IMPLAUSIBLE: u32 = 1 << 11;
+/// Fault bit: the sequence number advanced by more frames than the time elapsed holds.
+pub const MARC_FAULT_SEQUENCE_JUMP: u32 = 1 << 12;
 /// Fault bits that make the cycle's command the hold command: every bit but
 /// [`MARC_FAULT_FILTER_FALLBACK`] (which brakes already) and [`MARC_FAULT_PAIRS_TRUNCATED`].
 pub const MARC_FAULTS_FORCING_HOLD: u32 = MARC_FAULT_NON_FINITE_INPUT
@@ -64,12 +70,14 @@ pub const MARC_FAULTS_FORCING_HOLD: u32 = MARC_FAULT_NON_FINITE_INPUT
     | MARC_FAULT_OBJECT_JUMP
     | MARC_FAULT_BAD_OBSTACLE
     | MARC_FAULT_IK_FAILED
-    | MARC_FAULT_POLICY_NON_FINITE;
+    | MARC_FAULT_POLICY_NON_FINITE
+    | MARC_FAULT_JOINT_SPEED_IMPLAUSIBLE
+    | MARC_FAULT_SEQUENCE_JUMP;
 /// How many fault bits there are (bit 0 to bit `MARC_FAULT_BITS - 1`).
-pub const MARC_FAULT_BITS: u32 = 11;
+pub const MARC_FAULT_BITS: u32 = 13;
 
 /// The mirrored bits, in bit order, against the controller's own.
-pub(crate) const FAULT_BITS: [(u32, Faults); 11] = [
+pub(crate) const FAULT_BITS: [(u32, Faults); 13] = [
     (MARC_FAULT_NON_FINITE_INPUT, Faults::NON_FINITE_INPUT),
     (MARC_FAULT_JOINT_OUT_OF_RANGE, Faults::JOINT_OUT_OF_RANGE),
     (MARC_FAULT_SEQUENCE_NOT_INCREASING, Faults::SEQUENCE_NOT_INCREASING),
@@ -81,6 +89,8 @@ pub(crate) const FAULT_BITS: [(u32, Faults); 11] = [
     (MARC_FAULT_IK_FAILED, Faults::IK_FAILED),
     (MARC_FAULT_POLICY_NON_FINITE, Faults::POLICY_NON_FINITE),
     (MARC_FAULT_PAIRS_TRUNCATED, Faults::PAIRS_TRUNCATED),
+    (MARC_FAULT_JOINT_SPEED_IMPLAUSIBLE, Faults::JOINT_SPEED_IMPLAUSIBLE),
+    (MARC_FAULT_SEQUENCE_JUMP, Faults::SEQUENCE_JUMP),
 ];
 
 // Compile time only: an index out of bounds here is a build error, not a run-time panic.
@@ -335,7 +345,7 @@ impl From<&CommandFrame> for MarcCommandFrame {
 }
 
 /// The fault names of [`Faults::NAMES`], NUL-terminated, in bit order.
-const FAULT_NAMES: [&core::ffi::CStr; 11] = [
+const FAULT_NAMES: [&core::ffi::CStr; 13] = [
     c"non-finite input",
     c"joint out of range",
     c"sequence not increasing",
@@ -347,6 +357,8 @@ const FAULT_NAMES: [&core::ffi::CStr; 11] = [
     c"IK failed",
     c"policy non-finite",
     c"pairs truncated",
+    c"joint speed implausible",
+    c"sequence jump",
 ];
 
 /// The name of fault bit `bit` (bit 0 is [`MARC_FAULT_NON_FINITE_INPUT`]).

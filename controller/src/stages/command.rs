@@ -53,10 +53,21 @@ pub fn command(
     command
 }
 
-/// The hold command: stay where the arms are (or where `last` put them when the measurement
-/// is unusable), no speed, wheels stopped (steer angles kept), grippers as they were.
-pub fn hold(frame: &SensorFrame, last: &CommandFrame, arms: &[ArmState; 2], faults: Faults) -> CommandFrame {
-    let measured_ok = frame.arm_q.iter().flatten().all(|x| x.is_finite());
+/// The hold command for a refused `frame`: the joint targets of `last`, the last command
+/// (`accepted_before`: a frame was accepted since the reset), no speed, wheels stopped (steer
+/// angles kept), grippers as they were. A refused frame's angles are not trusted (a glitched
+/// frame can carry any), so they are the targets only before any frame was accepted, when
+/// they are finite and in range.
+pub fn hold(
+    frame: &SensorFrame,
+    last: &CommandFrame,
+    accepted_before: bool,
+    arms: &[ArmState; 2],
+    faults: Faults,
+) -> CommandFrame {
+    let measured_ok = !accepted_before
+        && !faults.contains(Faults::JOINT_OUT_OF_RANGE)
+        && frame.arm_q.iter().flatten().all(|x| x.is_finite());
     let mut command = *last;
     command.sequence = frame.sequence;
     if measured_ok {
