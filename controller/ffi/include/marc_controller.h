@@ -72,7 +72,7 @@
 #define MARC_FAULT_JOINT_OUT_OF_RANGE (1 << 1)
 
 /**
- * Fault bit: the sequence number did not increase.
+ * Fault bit: the sequence number did not increase (compared as a serial number: it may wrap).
  */
 #define MARC_FAULT_SEQUENCE_NOT_INCREASING (1 << 2)
 
@@ -118,15 +118,25 @@
 #define MARC_FAULT_PAIRS_TRUNCATED (1 << 10)
 
 /**
+ * Fault bit: a joint speed above twice the joint's speed limit (a sensor fault).
+ */
+#define MARC_FAULT_JOINT_SPEED_IMPLAUSIBLE (1 << 11)
+
+/**
+ * Fault bit: the sequence number advanced by more frames than the time elapsed holds.
+ */
+#define MARC_FAULT_SEQUENCE_JUMP (1 << 12)
+
+/**
  * Fault bits that make the cycle's command the hold command: every bit but
  * [`MARC_FAULT_FILTER_FALLBACK`] (which brakes already) and [`MARC_FAULT_PAIRS_TRUNCATED`].
  */
-#define MARC_FAULTS_FORCING_HOLD ((((((((MARC_FAULT_NON_FINITE_INPUT | MARC_FAULT_JOINT_OUT_OF_RANGE) | MARC_FAULT_SEQUENCE_NOT_INCREASING) | MARC_FAULT_STALE_TIMESTAMP) | MARC_FAULT_TIMESTAMP_JUMP) | MARC_FAULT_OBJECT_JUMP) | MARC_FAULT_BAD_OBSTACLE) | MARC_FAULT_IK_FAILED) | MARC_FAULT_POLICY_NON_FINITE)
+#define MARC_FAULTS_FORCING_HOLD ((((((((((MARC_FAULT_NON_FINITE_INPUT | MARC_FAULT_JOINT_OUT_OF_RANGE) | MARC_FAULT_SEQUENCE_NOT_INCREASING) | MARC_FAULT_STALE_TIMESTAMP) | MARC_FAULT_TIMESTAMP_JUMP) | MARC_FAULT_OBJECT_JUMP) | MARC_FAULT_BAD_OBSTACLE) | MARC_FAULT_IK_FAILED) | MARC_FAULT_POLICY_NON_FINITE) | MARC_FAULT_JOINT_SPEED_IMPLAUSIBLE) | MARC_FAULT_SEQUENCE_JUMP)
 
 /**
  * How many fault bits there are (bit 0 to bit `MARC_FAULT_BITS - 1`).
  */
-#define MARC_FAULT_BITS 11
+#define MARC_FAULT_BITS 13
 
 /**
  * Phase code of an arm (`MarcCycleStatus::phases`): the policy brings the gripper to its object.
