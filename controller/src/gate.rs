@@ -14,9 +14,10 @@
 //! | [`Faults::JOINT_SPEED_IMPLAUSIBLE`] | a joint speed is over [`MAX_JOINT_SPEED_FACTOR`] × the joint's speed limit |
 //! | [`Faults::BAD_OBSTACLE`] | `obstacle_count` > [`FRAME_OBSTACLES`], or a used obstacle has a negative half extent |
 //!
-//! Order checks judge the frame as the successor of the *reference*, the last accepted frame
-//! (`d` = sequence steps, RFC 1982 serial arithmetic: `seq.wrapping_sub(ref) as i32`, so the
-//! `u32` counter may wrap; `gap` = timestamp advance; `T` = the control period):
+//! Order checks judge the frame as the successor of the *reference*: the last frame accepted,
+//! or refused for an object jump alone (`d` = sequence steps, RFC 1982 serial arithmetic:
+//! `seq.wrapping_sub(ref) as i32`, so the `u32` counter may wrap; `gap` = timestamp advance;
+//! `T` = the control period):
 //!
 //! | fault | refused when |
 //! |---|---|
@@ -32,23 +33,30 @@
 //! |---|---|---|---|
 //! | no fault | the cycle runs | becomes this frame | cleared |
 //! | any content fault | hold, this cycle | kept | kept (such a frame is no evidence either way) |
-//! | order faults only, run < [`REANCHOR_FRAMES`] | hold, this cycle | kept | this frame extends the run if it is a fault-free successor of the run's last frame, else starts a new run of 1 |
-//! | order faults only, the run reaches [`REANCHOR_FRAMES`] (2) | the cycle runs | becomes this frame (re-anchor) | cleared |
+//! | [`Faults::OBJECT_JUMP`] alone, no run reached | hold, this cycle | becomes this frame (its sequence and time passed) | cleared |
+//! | other order faults, run < [`REANCHOR_FRAMES`] | hold, this cycle | kept | this frame extends the run if it is a fault-free successor of the run's last frame, else starts a new run of 1 |
+//! | any order faults, the run reaches [`REANCHOR_FRAMES`] (2) | the cycle runs | becomes this frame (re-anchor) | cleared |
 //! | the first frame after [`FrameGate::reset`], no content fault | the cycle runs | becomes this frame | cleared |
 //!
-//! Nothing latches: every fault here holds for one cycle. Only an accepted frame moves the
-//! reference, and it passed the order checks, so no single frame moves it more than
-//! [`MAX_FRAME_GAP_PERIODS`] periods (and 4 sequence steps) past the last. The bounds that
-//! follow (tested in `controller/tests/frame_gate.rs`):
+//! Nothing latches: every fault here holds for one cycle. Only a frame whose sequence number
+//! and time passed moves the reference, so no single frame moves it more than
+//! [`MAX_FRAME_GAP_PERIODS`] periods (and 4 sequence steps) past the last. The object test so
+//! compares successive frames, as the gate did before it counted runs and as the simulator's
+//! dynamic episodes need (their one-frame object pops are held for two cycles, pinned by the
+//! shipped bundles' command hashes): an object glitched in one frame costs that frame and the
+//! next, whose objects jump back. The bounds that follow (tested in
+//! `controller/tests/frame_gate.rs`):
 //! - after the last bad frame, the second correct frame is accepted at the latest (a correct
 //!   frame is refused only for order, and two correct frames in a row form a run); so one bad
-//!   frame of any kind costs at most 2 held cycles, most kinds 1;
+//!   frame of any kind costs at most 2 held cycles: 2 for an object glitch, 1 for the rest;
 //! - a real gap of 3 or more lost frames is [`Faults::TIMESTAMP_JUMP`] for the first frame
 //!   after it (one cycle), then the stream is accepted again; 1 or 2 lost frames pass;
 //! - an object that really jumped, and a wrong reference (the first frame after a reset
 //!   carried a glitched sequence number or timestamp), cost one held cycle the same way;
 //! - what no gate can tell from a stream: 2 or more consecutive bad frames that are each
 //!   other's successors (a replayed stretch) are a stream, and accepted.
+
+use core::num::NonZeroU64;
 
 use crate::frames::{FRAME_OBSTACLES, Faults, SensorFrame};
 use crate::task::predicates::distance;
@@ -69,27 +77,30 @@ pub const MAX_JOINT_SPEED_FACTOR: f32 = 2.0;
 pub const MAX_FRAME_GAP_PERIODS: u64 = 3;
 /// Consecutive frames, each refused only for order and each a fault-free successor of the one
 /// before, after which the gate re-anchors on the last of them. 2, the least that a lone
-/// glitched frame cannot meet: a real gap, or an object that really jumped, costs one held
-/// cycle (the shipped bundles' dynamic episodes have such object jumps, and their golden
-/// command hashes pin one held cycle each), and one bad frame of any kind costs at most 2. 3
-/// would also refuse a consistent pair of bad frames, at a second held cycle for every real
-/// gap and jump.
+/// glitched frame cannot meet: a real gap costs one held cycle, and one bad frame of any kind
+/// at most 2. 3 would also refuse a consistent pair of bad frames, at a second held cycle for
+/// every real gap and a 3-cycle worst case.
 pub const REANCHOR_FRAMES: u8 = 2;
 /// Sequence steps a frame may lead the periods elapsed by (timestamp jitter), frames.
 const SEQUENCE_LEAD_FRAMES: u64 = 1;
 
-/// Every bit the gate can set.
-pub const GATE_FAULTS: Faults = Faults(
+/// The gate's faults of the frame alone (its content).
+pub const CONTENT_FAULTS: Faults = Faults(
     Faults::NON_FINITE_INPUT.0
         | Faults::JOINT_OUT_OF_RANGE.0
         | Faults::JOINT_SPEED_IMPLAUSIBLE.0
-        | Faults::BAD_OBSTACLE.0
-        | Faults::SEQUENCE_NOT_INCREASING.0
+        | Faults::BAD_OBSTACLE.0,
+);
+/// The gate's faults of the frame against the reference (its order).
+pub const ORDER_FAULTS: Faults = Faults(
+    Faults::SEQUENCE_NOT_INCREASING.0
         | Faults::STALE_TIMESTAMP.0
         | Faults::SEQUENCE_JUMP.0
         | Faults::TIMESTAMP_JUMP.0
         | Faults::OBJECT_JUMP.0,
 );
+/// Every bit the gate can set.
+pub const GATE_FAULTS: Faults = CONTENT_FAULTS.union(ORDER_FAULTS);
 
 /// A sensor frame the gate has passed: finite, in range, in order. Only
 /// [`FrameGate::check`] makes one.
@@ -123,8 +134,8 @@ impl Anchor {
     }
 
     /// The order faults of `frame` as the next frame after this one, at control period
-    /// `period_us` (µs, at least 1); the object test only for a `finite` frame.
-    fn successor_faults(&self, frame: &SensorFrame, period_us: u64, finite: bool) -> Faults {
+    /// `period_us` (µs); the object test only for a `finite` frame in time.
+    fn successor_faults(&self, frame: &SensorFrame, period_us: NonZeroU64, finite: bool) -> Faults {
         let mut f = Faults::NONE;
         // RFC 1982: the step is positive when `frame` is less than 2³¹ ahead, across the wrap.
         let steps = frame.sequence.wrapping_sub(self.sequence) as i32;
@@ -139,7 +150,7 @@ impl Anchor {
         if steps > 0 && steps as u64 > most_steps {
             f = f.union(Faults::SEQUENCE_JUMP);
         }
-        if gap_us > MAX_FRAME_GAP_PERIODS.saturating_mul(period_us) {
+        if gap_us > MAX_FRAME_GAP_PERIODS.saturating_mul(period_us.get()) {
             return f.union(Faults::TIMESTAMP_JUMP);
         }
         let allowed = MAX_OBJECT_SPEED_M_S * gap_us as f32 * 1e-6 + OBJECT_JUMP_SLACK_M;
@@ -152,8 +163,8 @@ impl Anchor {
     }
 }
 
-/// The frames refused only for order since the last accepted one, each the successor of the
-/// one before: the evidence for re-anchoring.
+/// The frames refused for their sequence number or time since the last reference, each the
+/// successor of the one before: the evidence for re-anchoring.
 #[derive(Clone, Copy, Debug)]
 struct Run {
     last: Anchor,
@@ -181,7 +192,7 @@ impl FrameGate {
         arms: &[ArmModel<f32>; 2],
         dt: f32,
     ) -> Result<CheckedFrame<'f>, Faults> {
-        let period_us = ((dt * 1e6) as u64).max(1);
+        let period_us = NonZeroU64::new((dt * 1e6) as u64).unwrap_or(NonZeroU64::MIN);
         let content = content_faults(frame, arms);
         let finite = !content.contains(Faults::NON_FINITE_INPUT);
         let order = match &self.reference {
@@ -200,7 +211,14 @@ impl FrameGate {
                 _ => 1,
             };
             if frames < REANCHOR_FRAMES {
-                self.run = Some(Run { last: Anchor::of(frame), frames });
+                if order == Faults::OBJECT_JUMP {
+                    // In sequence and time: the next frame follows this one, and its objects
+                    // are compared with these (successive frames; see the module docs).
+                    self.reference = Some(Anchor::of(frame));
+                    self.run = None;
+                } else {
+                    self.run = Some(Run { last: Anchor::of(frame), frames });
+                }
                 return Err(faults);
             }
         }
@@ -395,11 +413,17 @@ mod tests {
         };
         let seen = feed(&mut gate, [moved(1), moved(2), moved(3)]);
         assert_eq!(seen, [Faults::OBJECT_JUMP, Faults::NONE, Faults::NONE]);
-        // A lone glitch of an object is one held cycle: the next frame is judged against the
-        // reference, which the glitch did not move.
+        // A lone glitch of an object costs its frame and the next: the object test compares
+        // successive frames in time.
         let mut glitch = moved(4);
         glitch.objects[0].position[2] = -5.0;
         let seen = feed(&mut gate, [glitch, moved(5), moved(6)]);
-        assert_eq!(seen, [Faults::OBJECT_JUMP, Faults::NONE, Faults::NONE]);
+        assert_eq!(seen, [Faults::OBJECT_JUMP, Faults::OBJECT_JUMP, Faults::NONE]);
+        // A frame refused for its time does not move the reference, objects included.
+        let mut late = moved(7);
+        late.timestamp_us += 1_000_000;
+        late.objects[0].position[2] = -5.0;
+        let seen = feed(&mut gate, [late, moved(8)]);
+        assert_eq!(seen, [Faults::TIMESTAMP_JUMP, Faults::NONE]);
     }
 }

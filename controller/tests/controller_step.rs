@@ -89,10 +89,16 @@ fn assert_hold(edit: impl Fn(&mut SensorFrame, &SensorFrame), fault: Faults) {
     assert_eq!(cmd.status.filter_outcome, 4);
     assert!(cmd.arm_q_target.iter().flatten().all(|x| x.is_finite()), "never a NaN target");
     // The next good frame is accepted again (input faults do not latch, and a refused frame
-    // does not move the gate's reference).
+    // does not move the gate's reference). The object test compares successive frames: after
+    // an object glitch the good frame jumps back, and the one after it is accepted.
     let mut after = next;
     after.sequence += 1;
     after.timestamp_us += 10_000;
+    if fault == Faults::OBJECT_JUMP {
+        assert_eq!(c.step(&after).status.faults, Faults::OBJECT_JUMP);
+        after.sequence += 1;
+        after.timestamp_us += 10_000;
+    }
     let cmd = c.step(&after);
     assert_eq!(cmd.status.faults, Faults::NONE, "after {fault:?}: {:?}", cmd.status);
 }

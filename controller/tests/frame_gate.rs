@@ -4,7 +4,7 @@
 //! the joint, speed and step limits.
 
 use marc_controller::frames::{Faults, SensorFrame};
-use marc_controller::gate::{GATE_FAULTS, MAX_JOINT_SPEED_FACTOR, REANCHOR_FRAMES};
+use marc_controller::gate::{CONTENT_FAULTS, GATE_FAULTS, MAX_JOINT_SPEED_FACTOR, REANCHOR_FRAMES};
 use marc_controller::phase::{Phase, Side};
 use marc_controller::selftest;
 use marc_controller::{CommandFrame, Controller};
@@ -124,8 +124,9 @@ impl<'a> Loop<'a> {
         self.send(&f, true)
     }
 
-    /// Every command: finite. A hold: no motion, the last command's joint targets (once a
-    /// frame was accepted). An accepted frame's command: joint targets within the limits,
+    /// Every command: finite. A hold: no motion; its joint targets the frame's angles when it
+    /// was refused only for its order, else (once a frame was accepted) the last command's.
+    /// An accepted frame's command: joint targets within the limits,
     /// joint speeds within the speed limits, targets one period of those speeds from the
     /// frame's angles.
     fn check(&mut self, sent: &SensorFrame, cmd: &CommandFrame) {
@@ -139,7 +140,9 @@ impl<'a> Loop<'a> {
         assert!(finite, "slot {}: {cmd:?}", self.slot);
         if held(cmd) {
             assert_eq!(cmd.arm_qdot, [[0.0; ARM_DOF]; 2], "slot {}: a hold commands no motion", self.slot);
-            if let Some(last) = self.last.filter(|_| self.accepted_any) {
+            if !cmd.status.faults.contains(CONTENT_FAULTS) {
+                assert_eq!(cmd.arm_q_target, sent.arm_q, "slot {}: a hold at the measured angles", self.slot);
+            } else if let Some(last) = self.last.filter(|_| self.accepted_any) {
                 assert_eq!(
                     cmd.arm_q_target, last.arm_q_target,
                     "slot {}: a hold keeps the targets",

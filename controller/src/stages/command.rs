@@ -2,6 +2,7 @@
 //! grippers and the cycle's status; or, for a frame the gate refused, the hold command.
 
 use crate::frames::{CommandFrame, CycleStatus, Faults, SensorFrame};
+use crate::gate::CONTENT_FAULTS;
 use crate::phase::ArmState;
 use crate::safety::FilterOutcome;
 use crate::stages::protect::Protected;
@@ -53,11 +54,12 @@ pub fn command(
     command
 }
 
-/// The hold command for a refused `frame`: the joint targets of `last`, the last command
-/// (`accepted_before`: a frame was accepted since the reset), no speed, wheels stopped (steer
-/// angles kept), grippers as they were. A refused frame's angles are not trusted (a glitched
-/// frame can carry any), so they are the targets only before any frame was accepted, when
-/// they are finite and in range.
+/// The hold command for a refused `frame`: no speed, wheels stopped (steer angles kept),
+/// grippers as they were, and as joint targets the frame's measured angles when they are
+/// plausible, else those of `last`, the last command. Measured angles are plausible in a frame
+/// refused only for its order (a glitched frame refused for its content can carry any angles),
+/// or, before any frame was accepted since the reset (`accepted_before` false), when they are
+/// finite and in range.
 pub fn hold(
     frame: &SensorFrame,
     last: &CommandFrame,
@@ -65,9 +67,9 @@ pub fn hold(
     arms: &[ArmState; 2],
     faults: Faults,
 ) -> CommandFrame {
-    let measured_ok = !accepted_before
-        && !faults.contains(Faults::JOINT_OUT_OF_RANGE)
-        && frame.arm_q.iter().flatten().all(|x| x.is_finite());
+    let angles_usable =
+        !faults.contains(Faults::JOINT_OUT_OF_RANGE) && frame.arm_q.iter().flatten().all(|x| x.is_finite());
+    let measured_ok = angles_usable && (!accepted_before || !faults.contains(CONTENT_FAULTS));
     let mut command = *last;
     command.sequence = frame.sequence;
     if measured_ok {
