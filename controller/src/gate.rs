@@ -386,9 +386,8 @@ mod tests {
     #[test]
     fn joint_speeds_beyond_the_stated_multiple_are_refused() {
         let arms = arms();
-        for side in 0..2 {
-            for j in 0..marc_ik::ARM_DOF {
-                let limit = arms[side].speed_limits()[j];
+        for (side, arm) in arms.iter().enumerate() {
+            for (j, &limit) in arm.speed_limits().iter().enumerate() {
                 let mut gate = anchored(1);
                 let mut at = frame(1, 1);
                 at.arm_qdot[side][j] = -MAX_JOINT_SPEED_FACTOR * limit;
