@@ -52,17 +52,18 @@ fn evaluate(task: TaskId, fidelity: Fidelity, episodes: u64) -> Tally {
 
 // `marc eval --episodes 30 --mode dynamic` and `--episodes 20 --mode kinematic` (the same seeds
 // and time limit) print these as `command_hash` in their JSON rows.
-const GOLDEN_BOLT_PICK_PLACE_DYNAMIC: u64 = 0xb6bb_d040_4a34_8069;
-const GOLDEN_BOLT_PICK_PLACE_KINEMATIC: u64 = 0x525f_4a74_1960_33a0;
-const GOLDEN_BEAM_PLATE_DYNAMIC: u64 = 0xd968_9b53_9682_edf0;
-const GOLDEN_BEAM_PLATE_KINEMATIC: u64 = 0x52b2_5bec_8cac_a587;
+const GOLDEN_BOLT_PICK_PLACE_DYNAMIC: u64 = 0xfcc6_2752_b588_7afe;
+const GOLDEN_BOLT_PICK_PLACE_KINEMATIC: u64 = 0x0f83_46e6_dd86_257a;
+const GOLDEN_BEAM_PLATE_DYNAMIC: u64 = 0x98b1_4a02_c86e_ee9c;
+const GOLDEN_BEAM_PLATE_KINEMATIC: u64 = 0xa3aa_fdc9_c0af_990f;
 const GOLDEN_BOX_TRANSPORT_DYNAMIC: u64 = 0x672a_5fc5_4f78_63dd;
 const GOLDEN_BOX_TRANSPORT_KINEMATIC: u64 = 0x8c19_4a37_314f_cce5;
-const GOLDEN_BOLT_HANDOVER_DYNAMIC: u64 = 0x1d48_5d0e_fc55_4a35;
-const GOLDEN_BOLT_HANDOVER_KINEMATIC: u64 = 0xef6a_c880_fdf6_26e4;
+const GOLDEN_BOLT_HANDOVER_DYNAMIC: u64 = 0xb7cb_b667_c1e2_49d3;
+const GOLDEN_BOLT_HANDOVER_KINEMATIC: u64 = 0xaa01_4ee1_e7fa_d317;
 /// The command stream of these seeds, bit for bit: pinned before the controller was split by
 /// task (issue 19), so a refactor that changes any command bit fails here. A change of
-/// behaviour that is meant updates the constant and says why.
+/// behaviour that is meant updates the constant and says why: tasks 1-3 changed when the filter
+/// began to keep each arm's upper arm from its own wrist and hand (same Table 3 figures).
 fn assert_stream(t: &Tally, golden: u64) {
     assert_eq!(t.command_hash, golden, "command stream hash {:#018x}, pinned {golden:#018x}", t.command_hash);
 }

@@ -19,7 +19,7 @@ use seeded_rng::Rng;
 /// The committed golden bundles (the ones `golden_10k_cycle_hash` in
 /// `controller/tests/controller_step.rs` hashes) and their asserted hashes.
 const GOLDEN: [(&str, u64); 2] = [
-    ("golden-bolt-pick-place.bundle", 0x2fb2_81b4_e373_b67a),
+    ("golden-bolt-pick-place.bundle", 0xce5c_3389_3a3b_e301),
     ("golden-box-transport.bundle", 0xe04c_c6f0_5eca_fdcb),
 ];
 

@@ -24,7 +24,7 @@ pub const PERIOD_US: u64 = 10_000;
 /// The hash the run must give: the host's value, asserted by `golden_10k_cycle_hash` in
 /// `controller/tests/controller_step.rs` (`GOLDEN_HASHES[0]`, the two-arm bundle). Change it only
 /// together with that test.
-pub const EXPECTED_HASH: u64 = 0x2fb2_81b4_e373_b67a;
+pub const EXPECTED_HASH: u64 = 0xce5c_3389_3a3b_e301;
 
 /// The left arm model the stream uses to place the first object ahead of the fingertips.
 pub fn left_arm() -> Result<ArmModel<f32>, ModelError> {
