@@ -95,6 +95,10 @@ pub fn seeded_checkpoint_with_hidden(task: TaskId, seed: u64, hidden: usize) -> 
     }
 }
 
+/// Seed of `marc eval --policy random-net`'s networks (one fixed network per agent for a whole
+/// evaluation).
+pub const RANDOM_NET_SEED: u64 = 0x7a9d_0e75;
+
 /// Weight scale of [`with_random_networks`]: weights uniform in ±`RANDOM_NET_GAIN`/√fan-in,
 /// three times the usual initialisation, so that hidden units and outputs saturate: an agent
 /// that pushes hard, one way, for long stretches (i.i.d. noise averages out instead).

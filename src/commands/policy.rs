@@ -5,9 +5,6 @@
 use clap::ValueEnum;
 use marc_sim::eval::Decider;
 
-/// Seed of `random-net`'s networks (one fixed network per agent for a whole evaluation).
-pub const RANDOM_NET_SEED: u64 = 0x7a9d_0e75;
-
 /// The agents' decisions.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
 pub enum PolicyChoice {
@@ -27,8 +24,10 @@ impl PolicyChoice {
     /// The bundle the controller loads: `shipped` as it is, or with random networks.
     pub fn bundle(self, shipped: Vec<u8>) -> Result<Vec<u8>, String> {
         match self {
-            PolicyChoice::RandomNet => marc_export::fixture::with_random_networks(&shipped, RANDOM_NET_SEED)
-                .map_err(|e| e.to_string()),
+            PolicyChoice::RandomNet => {
+                marc_export::fixture::with_random_networks(&shipped, marc_export::fixture::RANDOM_NET_SEED)
+                    .map_err(|e| e.to_string())
+            }
             PolicyChoice::Shipped | PolicyChoice::Zero | PolicyChoice::Random => Ok(shipped),
         }
     }
