@@ -1,5 +1,6 @@
 //! `marc eval`: the paper's Table 3 with the controller in the loop.
 
+use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -57,6 +58,9 @@ pub struct EvalArgs {
     #[arg(long)]
     json: Option<PathBuf>,
 }
+
+/// Control cycles between two looks at the touching self-collision pairs (0.1 s, the judge's).
+const SELF_PAIRS_EVERY: u32 = 10;
 
 /// How long the animation holds the episode's last state, hundredths of a second.
 const GIF_HOLD_CS: u16 = 200;
@@ -167,6 +171,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         let mut totals = ControllerStats::default();
         let (mut picked, mut placed, mut success) = ([0u64; 2], [0u64; 2], [0u64; 2]);
         let (mut selfc, mut objc, mut fixedc) = (0u64, 0u64, 0u64);
+        let mut pair_starts: BTreeMap<String, u64> = BTreeMap::new();
         let every = (args.render_every / marc_sim::world::CONTROL_DT_S).round().max(1.0) as u32;
         if let Some(dir) = &args.render {
             std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -210,9 +215,20 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
                 }
             };
             let mut decider = args.policy.decider(seed);
+            // Which pairs the self-collisions were: a contact begins where the judge counts one
+            // (checked every 0.1 s, as the judge does).
+            let mut touching: Vec<(String, String)> = Vec::new();
             let (o, s) =
                 run_episode_traced(env.world_mut(), &mut controller, args.max_time, &mut decider, |w, c| {
-                    picture(w, c.map_or(0, |c| c.number))
+                    let cycle = c.map_or(0, |c| c.number);
+                    if cycle > 0 && cycle.is_multiple_of(SELF_PAIRS_EVERY) {
+                        let now = w.self_collision_pairs();
+                        for pair in now.iter().filter(|p| !touching.contains(p)) {
+                            *pair_starts.entry(format!("{}+{}", pair.0, pair.1)).or_default() += 1;
+                        }
+                        touching = now;
+                    }
+                    picture(w, cycle)
                 });
             if let Some(e) = failed {
                 return Err(e);
@@ -259,6 +275,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             "cycle_us": {"mean": mean_us, "p99": percentile(&ns, 0.99), "max": percentile(&ns, 1.0)},
             "wall_s": started.elapsed().as_secs_f64(), "bundle": path.display().to_string(),
             "command_hash": format!("{:016x}", totals.command_hash),
+            "self_collision_pairs": pair_starts,
         });
         println!(
             "| {task} | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} / {:.0} | {:.2} | {:.2} ({:.2}) | {} | {} / {} | {:.1} / {:.1} / {:.1} |",
@@ -278,6 +295,10 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             percentile(&ns, 0.99),
             percentile(&ns, 1.0)
         );
+        if !pair_starts.is_empty() {
+            let list: Vec<String> = pair_starts.iter().map(|(p, n)| format!("{p} ×{n}")).collect();
+            println!("|  | self-collision pairs of {task}: {} |", list.join(", "));
+        }
         rows.push(row);
     }
     if let Some(p) = &args.json {

@@ -256,6 +256,7 @@ fn row(world: &World, cycle: &TracedCycle<'_, '_>) -> Row {
     r.push("self_pair_names", Cell::Text(pairs));
     for (arm, side) in ARMS.iter().enumerate() {
         r.push(format!("arm_object_contact_{side}"), Cell::Bool(contacts.arm_object[arm]));
+        r.push(format!("arm_fixed_contact_{side}"), Cell::Bool(contacts.arm_fixed[arm]));
     }
     r.push("base_object_contact", Cell::Bool(contacts.base_object));
     for (arm, side) in ARMS.iter().enumerate() {
