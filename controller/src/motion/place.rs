@@ -49,6 +49,16 @@ pub const PLACE_ABOVE_TARGET_M: f32 = 0.04;
 /// The detour runs each joint at most at this fraction of its speed limit.
 pub const PLACE_ABOVE_TARGET_SPEED_FRACTION: f32 = 0.5;
 
+/// What an arm places: which of the frame's objects, and how (`None`: a plain line to the
+/// target).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaceJob<'s> {
+    /// How the place line sets it down.
+    pub style: Option<&'s PlaceStyle>,
+    /// The frame's object slot the arm carries.
+    pub object_slot: usize,
+}
+
 /// How an arm's place line sets its object down.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlaceStyle {
@@ -119,17 +129,16 @@ impl Placing {
     /// Not placing yet.
     pub const START: Placing = Placing { stage: PlaceStage::Line, retries: 0 };
 
-    /// The place line of arm `side` in `style` to `target`, from the first candidate (its
+    /// The place line of arm `side` for `job` to its target, from the first candidate (its
     /// entry to Place).
     pub fn start(
         &mut self,
         m: &MotionLimits<'_>,
         view: &CycleView<'_>,
         side: Side,
-        style: Option<&PlaceStyle>,
-        object_slot: usize,
+        job: PlaceJob<'_>,
     ) -> IkLine {
-        let (line, stage) = place_line(m, view, side, style, object_slot, true, 0);
+        let (line, stage) = place_line(m, view, side, job, true, 0);
         self.stage = stage;
         line
     }
@@ -143,8 +152,7 @@ impl Placing {
         m: &MotionLimits<'_>,
         view: &CycleView<'_>,
         side: Side,
-        style: Option<&PlaceStyle>,
-        object_slot: usize,
+        job: PlaceJob<'_>,
         line: &IkLine,
         tolerance_m: f32,
     ) -> Option<IkLine> {
@@ -162,7 +170,7 @@ impl Placing {
             PlaceStage::Check { next, detour } => (next, detour),
             _ => return None,
         };
-        let (next, stage) = place_line(m, view, side, style, object_slot, detour, candidate);
+        let (next, stage) = place_line(m, view, side, job, detour, candidate);
         self.stage = stage;
         Some(next)
     }
@@ -176,12 +184,11 @@ impl Placing {
         m: &MotionLimits<'_>,
         view: &CycleView<'_>,
         side: Side,
-        style: Option<&PlaceStyle>,
-        object_slot: usize,
+        job: PlaceJob<'_>,
         line: &IkLine,
         tolerance_m: f32,
     ) -> Option<IkLine> {
-        let style_searches = style.is_some_and(|s| s.search);
+        let style_searches = job.style.is_some_and(|s| s.search);
         let f = view.frame.get();
         if !style_searches
             || self.retries >= MAX_PLACE_RETRIES
@@ -189,14 +196,14 @@ impl Placing {
         {
             return None;
         }
-        let upright = f.objects.get(object_slot).is_some_and(|o| {
+        let upright = f.objects.get(job.object_slot).is_some_and(|o| {
             let [_, _, axis_z] = axis_of(o.rotation);
             libm::fabsf(axis_z) >= libm::cosf(PLACE_UPRIGHT_TOLERANCE_RAD)
         });
         if upright {
             return None;
         }
-        let (again, stage) = place_line(m, view, side, style, object_slot, false, 0);
+        let (again, stage) = place_line(m, view, side, job, false, 0);
         self.stage = stage;
         self.retries += 1;
         Some(again)
@@ -228,15 +235,14 @@ fn place_line(
     m: &MotionLimits<'_>,
     view: &CycleView<'_>,
     side: Side,
-    style: Option<&PlaceStyle>,
-    object_slot: usize,
+    job: PlaceJob<'_>,
     detour: bool,
     candidate: u8,
 ) -> (IkLine, PlaceStage) {
     let f = view.frame.get();
     let tip = side.of(&view.tips);
     let target = *side.of(&view.targets);
-    let Some((style, object)) = style.and_then(|s| Some((s, f.objects.get(object_slot)?))) else {
+    let Some((style, object)) = job.style.and_then(|s| Some((s, f.objects.get(job.object_slot)?))) else {
         return (IkLine::to_point(tip, target, m), PlaceStage::Line);
     };
     let [w, x, y, z] = object.rotation;

@@ -126,10 +126,7 @@ pub mod common {
         let [x, y, z] = cx.view.tip(side);
         match next {
             Phase::Grasp => Some(grasp_line(cx, side)),
-            Phase::Place => {
-                let spec = cx.spec.arm(side);
-                Some(placing.start(&cx.motion, cx.view, side, spec.place.as_ref(), spec.object_slot))
-            }
+            Phase::Place => Some(placing.start(&cx.motion, cx.view, side, cx.spec.arm(side).place_job())),
             Phase::Lift => Some(IkLine::to_point(tip, [x, y, z + cx.params.lift_height_m], &cx.motion)),
             Phase::Retreat => Some(IkLine::to_point(tip, [x, y, z + RETREAT_HEIGHT_M], &cx.motion)),
             _ => None,
@@ -143,16 +140,15 @@ pub mod common {
         if arm.phase != Phase::Place {
             return;
         }
-        let style = cx.spec.arm(side).place.as_ref();
-        let slot = cx.spec.arm(side).object_slot;
+        let job = cx.spec.arm(side).place_job();
         let tolerance = cx.params.place_tolerance_m;
         if let Some(line) = arm.line
-            && let Some(next) = placing.advance(&cx.motion, cx.view, side, style, slot, &line, tolerance)
+            && let Some(next) = placing.advance(&cx.motion, cx.view, side, job, &line, tolerance)
         {
             arm.line = Some(next);
         }
         if let Some(line) = arm.line
-            && let Some(again) = placing.retry(&cx.motion, cx.view, side, style, slot, &line, tolerance)
+            && let Some(again) = placing.retry(&cx.motion, cx.view, side, job, &line, tolerance)
         {
             arm.line = Some(again);
         }

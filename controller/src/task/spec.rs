@@ -6,7 +6,7 @@
 
 use nalgebra::Vector3;
 
-use crate::motion::place::{PlaceStyle, PlaceYaw};
+use crate::motion::place::{PlaceJob, PlaceStyle, PlaceYaw};
 use crate::phase::{Phase, Side};
 use crate::safety::geometry::Capsule;
 use crate::safety::{AllowedContact, Part};
@@ -78,6 +78,11 @@ pub struct ArmSpec {
 }
 
 impl ArmSpec {
+    /// What the arm's place line sets down, and how.
+    pub fn place_job(&self) -> PlaceJob<'_> {
+        PlaceJob { style: self.place.as_ref(), object_slot: self.object_slot }
+    }
+
     /// The object is set down at a set yaw (task 2's plate), which training's placement grant
     /// and the evaluation's judge check as well as its position.
     pub fn places_at_set_yaw(&self) -> bool {
