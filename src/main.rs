@@ -14,6 +14,9 @@
 //!   Ctrl-C, learning curves); `marc curves`: the learning-curve PNG of an existing log.
 //! - `marc eval`: the controller in the loop against the harness: the paper's Table 3.
 //! - `marc trace`: one episode of that loop, one row per control cycle (CSV or JSON lines).
+//! - `marc hil`: that loop across a wire link in lockstep (in process, a `marc hil-serve`
+//!   process over TCP, or the firmware under QEMU); `marc hil-serve`: the host's controller
+//!   end of such a link.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -58,6 +61,10 @@ enum Command {
     Eval(commands::eval::EvalArgs),
     /// Trace one controller-in-the-loop episode: one row per control cycle (CSV or JSON lines).
     Trace(commands::trace::TraceArgs),
+    /// Evaluate with the controller across a wire link in lockstep (in process, host, QEMU).
+    Hil(commands::hil::HilArgs),
+    /// Serve one wire link on TCP: the controller's end for `marc hil --target host`.
+    HilServe(commands::hil::ServeArgs),
 }
 
 fn main() -> ExitCode {
@@ -74,6 +81,8 @@ fn main() -> ExitCode {
         Command::Curves(args) => commands::train::curves(&args),
         Command::Eval(args) => commands::eval::run(&args),
         Command::Trace(args) => commands::trace::run(&args),
+        Command::Hil(args) => commands::hil::run(&args),
+        Command::HilServe(args) => commands::hil::serve_one(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

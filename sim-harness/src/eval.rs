@@ -53,6 +53,18 @@ impl Default for ControllerStats {
 }
 
 impl ControllerStats {
+    /// Counts one cycle's command and folds it into the hash (every controller-in-the-loop
+    /// runner counts the same way, so their hashes compare).
+    pub fn count(&mut self, command: &CommandFrame) {
+        self.command_hash = hash_command(self.command_hash, command);
+        let s = &command.status;
+        self.cycles += 1;
+        self.ik_failures += u64::from(s.faults.contains(Faults::IK_FAILED));
+        self.filter_fallbacks += u64::from(s.faults.contains(Faults::FILTER_FALLBACK));
+        self.filter_interventions += u64::from(s.intervened);
+        self.faulted_cycles += u64::from(s.faults != Faults::NONE);
+    }
+
     /// Adds another episode's counts.
     pub fn merge(&mut self, other: &ControllerStats) {
         self.cycles += other.cycles;
@@ -208,8 +220,6 @@ impl Decider {
 const RANDOM_DECIDER_SEED: u64 = 0x0adf_e25a_0000_0001;
 
 /// What one control cycle of [`run_episode_traced`] read and answered.
-
-/// What one control cycle of [`run_episode_traced`] read and answered.
 #[derive(Clone, Copy)]
 pub struct TracedCycle<'a, 'b> {
     /// The cycle's number, from 1 (the sensor frame's sequence number).
@@ -243,13 +253,7 @@ pub fn run_episode_traced(
         let t0 = Instant::now();
         let command = controller.step(&frame);
         stats.cycle_ns.push(t0.elapsed().as_nanos() as u64);
-        stats.command_hash = hash_command(stats.command_hash, &command);
-        let s = &command.status;
-        stats.cycles += 1;
-        stats.ik_failures += u64::from(s.faults.contains(Faults::IK_FAILED));
-        stats.filter_fallbacks += u64::from(s.faults.contains(Faults::FILTER_FALLBACK));
-        stats.filter_interventions += u64::from(s.intervened);
-        stats.faulted_cycles += u64::from(s.faults != Faults::NONE);
+        stats.count(&command);
         world.set_command(world_command(&command));
         world.advance(CONTROL_DT_S);
         monitor.observe(world);

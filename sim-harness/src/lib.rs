@@ -17,6 +17,7 @@ pub mod env;
 mod error;
 pub mod eval;
 pub mod expert;
+pub mod hil;
 pub mod outcome;
 pub mod physics;
 pub mod picture;

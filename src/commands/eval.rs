@@ -123,7 +123,8 @@ pub fn shipped_bundle(task: TaskId) -> PathBuf {
         .join(format!("{}.bundle", task.name()))
 }
 
-fn percentile(sorted: &[u64], p: f64) -> f64 {
+/// The `p` quantile (0..=1, nearest rank) of sorted nanoseconds, in µs.
+pub fn percentile(sorted: &[u64], p: f64) -> f64 {
     if sorted.is_empty() {
         return 0.0;
     }

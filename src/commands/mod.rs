@@ -2,6 +2,7 @@
 
 pub mod eval;
 pub mod export;
+pub mod hil;
 pub mod kinematics;
 pub mod policy;
 pub mod robot;

@@ -8,7 +8,9 @@
 //! - [`encode`](mod@encode): [`encode_sensor`], [`encode_command`], [`encode_reset`] into a
 //!   buffer the caller owns, sized by the constants below;
 //! - [`decode`](mod@decode): [`parse`] of one unstuffed frame, the streaming [`Decoder`] fed
-//!   a byte at a time, its [`DropReason`]s and [`LinkStats`].
+//!   a byte at a time, its [`DropReason`]s and [`LinkStats`];
+//! - [`respond`](mod@respond): [`Responder`], the controller's end of a hardware-in-the-loop
+//!   link (sensor frame → `Controller::step` → command frame; reset → `Controller::reset`).
 //!
 //! Nothing here allocates. The decoder cannot panic on any input: built into the firmware's
 //! `panic_never` image at its settings (thumbv7em, opt-level "s", LTO), `Decoder::push` adds no
@@ -17,12 +19,14 @@
 
 pub mod decode;
 pub mod encode;
+pub mod respond;
 
 #[cfg(test)]
 mod tests;
 
 pub use decode::{Decoder, DropReason, LinkStats, parse};
 pub use encode::{EncodeError, encode, encode_command, encode_reset, encode_sensor};
+pub use respond::{Responder, Served};
 
 use crate::frames::{CommandFrame, SensorFrame};
 
