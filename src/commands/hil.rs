@@ -545,7 +545,7 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
             let stack = runs.iter().map(|r| r.stack_from_top).max().unwrap_or(0);
             let icount = !args.no_icount;
             firmware_lines.push(format!(
-                "{task} on {}: {} runs reported, {cycles} cycles; SysTick ticks per cycle (decode, step, encode) mean {mean}, max {max}{}; stack {stack} B from the top of RAM",
+                "{task} on {}: {} runs reported, {cycles} cycles; TIMER0 ticks (25 MHz) per cycle (decode, step, encode) mean {mean}, max {max}{}; stack {stack} B from the top of RAM",
                 image.display(),
                 runs.len(),
                 if icount {
@@ -596,7 +596,7 @@ mod tests {
     #[test]
     fn firmware_lines_parse() {
         let b = parse_banner(
-            "marc wire_loop: task bolt-pick-place, bundle 71379 B, crc32 0a1b2c3d, watchdog 1250000 ticks",
+            "marc wire_loop: task bolt-pick-place, bundle 71379 B, crc32 0a1b2c3d, watchdog 50 ms",
         );
         assert_eq!(
             b,

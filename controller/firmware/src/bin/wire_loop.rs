@@ -3,29 +3,35 @@
 //! [`Responder`] (the streaming decoder; a sensor frame → `Controller::step` → its command
 //! frame; a reset frame → `Controller::reset` → a reset frame back), every answer written back.
 //!
-//! The bundle is chosen at build time: `MARC_WIRE_BUNDLE=path cargo build --release` (default:
-//! the shipped `policy-export/bundles/bolt-pick-place.bundle`). The boot line says which task
-//! and the bundle's CRC-32, so the plant can refuse an image built for another.
+//! The bundle is chosen at build time: `MARC_WIRE_BUNDLE=path cargo build --release` (a path
+//! relative to this folder; default the shipped `policy-export/bundles/bolt-pick-place.bundle`).
+//! The boot line names the task and the bundle's CRC-32, so the plant can refuse an image built
+//! for another.
 //!
-//! Watchdog: once a sensor frame was answered, if no frame decodes for [`WATCHDOG_TICKS`]
-//! SysTick ticks (50 ms at the 25 MHz core clock: five control periods), the hold command for
-//! the last frame goes out with [`Faults::STALE_TIMESTAMP`], and again every 50 ms until a frame
-//! comes; a reset frame disarms it (the plant sets up the next run). The controller's state is
-//! not touched by a hold. Under `-icount shift=0`, a tick is 40 instructions of virtual time.
+//! Watchdog: once a sensor frame was answered, if no frame decodes for [`WATCHDOG_PERIODS`]
+//! SysTick periods of 10 µs (50 ms: five control periods), the hold command for the last frame
+//! goes out with [`Faults::STALE_TIMESTAMP`], and again every 50 ms until a frame comes; a
+//! reset frame disarms it (the plant sets up the next run). A hold leaves the controller's
+//! state as it is. The periods are counted by polling SysTick's COUNTFLAG (no interrupt).
 //!
-//! Semihosting lines (QEMU's stdout): the boot line, and at each reset after a run, the run's
-//! cycles, SysTick ticks per answered sensor frame (decode, step, encode: mean and max) and the
-//! stack's high-water mark since power-up (painted at start, boot included).
+//! Why SysTick wraps every 10 µs: QEMU's CMSDK UART model takes the next received byte from
+//! the socket only when its main loop wakes, and a guest reading DATA does not wake it; a
+//! timer expiring does. At SysTick's longest period (0.67 s) a 360-byte frame took minutes;
+//! at 10 µs, a few ms. A board's UART needs none of this.
+//!
+//! Semihosting lines (QEMU's stdout): the boot line, and at each reset after a run the run's
+//! cycles, TIMER0 ticks (25 MHz) per answered sensor frame (decode, step, encode: mean and max;
+//! under `-icount shift=0` a tick is 40 instructions) and the stack's high-water mark since
+//! power-up (painted at start, boot included).
 #![no_std]
 #![no_main]
 #![deny(unsafe_code)]
 
 #[path = "../stack.rs"]
 mod stack;
-#[path = "../uart.rs"]
-mod uart;
+#[path = "../board.rs"]
+mod board;
 
-use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
@@ -41,10 +47,10 @@ static BUNDLE: &[u8] = include_bytes!(env!("MARC_WIRE_BUNDLE_PATH"));
 const CORE_HZ: u32 = 25_000_000;
 /// UART0's baud rate (QEMU's model does not pace bytes by it; a board would).
 const BAUD: u32 = 115_200;
-/// Watchdog window: 50 ms of SysTick (five 10 ms control periods).
-const WATCHDOG_TICKS: u32 = CORE_HZ / 20;
-/// SysTick's largest reload value (24 bits, counting down).
-const SYST_RELOAD: u32 = 2_499;
+/// SysTick period: 10 µs (250 core clock ticks; the reload is one less).
+const SYST_TICKS: u32 = 250;
+/// Watchdog window in SysTick periods: 50 ms (five 10 ms control periods).
+const WATCHDOG_PERIODS: u32 = 5_000;
 
 /// One run's counts, from a reset to the next.
 #[derive(Clone, Copy, Default)]
@@ -54,23 +60,17 @@ struct Run {
     ticks_max: u32,
 }
 
-/// Ticks from SysTick value `earlier` to `later` (it counts down and wraps at 24 bits; any
-/// interval under 0.67 s reads right).
-fn ticks_between(earlier: u32, later: u32) -> u32 {
-    earlier.wrapping_sub(later) & SYST_RELOAD
-}
-
 #[entry]
 fn main() -> ! {
-    if let Some(mut p) = cortex_m::Peripherals::take() {
-        p.SYST.disable_interrupt();
-        p.SYST.set_clock_source(SystClkSource::Core);
-        p.SYST.set_reload(SYST_RELOAD);
-        p.SYST.clear_current();
-        p.SYST.enable_counter();
-    }
+    let Some(mut core) = cortex_m::Peripherals::take() else { fail("core peripherals") };
+    core.SYST.disable_interrupt();
+    core.SYST.set_clock_source(SystClkSource::Core);
+    core.SYST.set_reload(SYST_TICKS - 1);
+    core.SYST.clear_current();
+    core.SYST.enable_counter();
     let painted = stack::paint(stack::sp());
-    let Some(mut uart) = uart::Uart::uart0() else { fail("UART0 taken") };
+    let Some(board::Board { mut uart0, mut timer0 }) = board::Board::take() else { fail("board peripherals") };
+    timer0.start_free_running();
     // Borrowed in place, never moved: a move would copy the 21 KB controller in this frame.
     let mut booted = Controller::from_bytes(BUNDLE);
     let controller = match &mut booted {
@@ -81,45 +81,43 @@ fn main() -> ! {
         }
     };
     hprintln!(
-        "marc wire_loop: task {}, bundle {} B, crc32 {:08x}, watchdog {} ticks",
+        "marc wire_loop: task {}, bundle {} B, crc32 {:08x}, watchdog {} ms",
         controller.task().name(),
         BUNDLE.len(),
         crc32(BUNDLE),
-        WATCHDOG_TICKS
+        WATCHDOG_PERIODS / 100
     );
-    uart.enable(CORE_HZ / BAUD);
+    uart0.enable(CORE_HZ / BAUD);
     let mut responder = Responder::new();
     let mut out = [0u8; MAX_ENCODED_LEN];
     let mut run = Run::default();
     let mut runs = 0u32;
     let mut armed = false;
     let mut idle = 0u32;
-    let mut last = SYST::get_current();
     loop {
-        let now = SYST::get_current();
-        idle = idle.saturating_add(ticks_between(last, now));
-        last = now;
-        let Some(byte) = uart.try_read() else {
-            if armed && idle >= WATCHDOG_TICKS {
+        idle = idle.saturating_add(u32::from(core.SYST.has_wrapped()));
+        let Some(byte) = uart0.try_read() else {
+            if armed && idle >= WATCHDOG_PERIODS {
                 idle = 0;
                 if let Some(Served::Command { len, .. }) =
                     responder.hold(controller, Faults::STALE_TIMESTAMP, &mut out)
                 {
-                    uart.write_all(out.get(..len).unwrap_or_default());
+                    uart0.write_all(out.get(..len).unwrap_or_default());
                 }
             }
             continue;
         };
+        let start = timer0.now();
         let Some(served) = responder.push(byte, controller, &mut out) else { continue };
         match served {
             Served::Command { len, .. } => {
-                let ticks = ticks_between(now, SYST::get_current());
+                let ticks = timer0.now().wrapping_sub(start);
                 run.cycles = run.cycles.saturating_add(1);
                 run.ticks_total = run.ticks_total.saturating_add(u64::from(ticks));
                 run.ticks_max = run.ticks_max.max(ticks);
                 armed = true;
                 idle = 0;
-                uart.write_all(out.get(..len).unwrap_or_default());
+                uart0.write_all(out.get(..len).unwrap_or_default());
             }
             Served::Reset { len } => {
                 if run.cycles > 0 {
@@ -137,13 +135,11 @@ fn main() -> ! {
                 run = Run::default();
                 armed = false;
                 idle = 0;
-                uart.write_all(out.get(..len).unwrap_or_default());
+                uart0.write_all(out.get(..len).unwrap_or_default());
             }
             Served::Ignored => idle = 0,
             Served::Dropped(_) | Served::EncodeFailed(_) => {}
         }
-        // The time spent serving (and printing) is not idle time.
-        last = SYST::get_current();
     }
 }
 
