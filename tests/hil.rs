@@ -52,8 +52,8 @@ fn json_row(command: &[&str], episodes: &[&str], extra: &[&str], name: &str) -> 
 fn assert_clean_link(row: &serde_json::Value, episodes: u64) {
     let cycles = row["cycles"].as_u64().expect("cycles");
     // A reset before and after each episode and a sensor frame per cycle, each answered.
-    assert_eq!(row["frames_sent"].as_u64(), Some(cycles + 4 * episodes), "{row}");
-    assert_eq!(row["frames_received"].as_u64(), Some(cycles + 4 * episodes), "{row}");
+    assert_eq!(row["frames_sent"].as_u64(), Some(cycles + 2 * episodes), "{row}");
+    assert_eq!(row["frames_received"].as_u64(), Some(cycles + 2 * episodes), "{row}");
     assert_eq!(row["dropped_total"], 0, "{row}");
     assert_eq!((row["missing"].as_u64(), row["out_of_order"].as_u64()), (Some(0), Some(0)), "{row}");
     assert_eq!(

@@ -136,10 +136,11 @@ pub fn serve_one(args: &ServeArgs) -> Result<(), String> {
     let listener =
         TcpListener::bind(args.listen).map_err(|e| format!("listening on {}: {e}", args.listen))?;
     let addr = listener.local_addr().map_err(|e| e.to_string())?;
-    // The first line is what `marc hil --target host` reads the port from.
-    println!("listening on {addr}");
-    println!("marc hil-serve: {task}, bundle {}, one connection", path.display());
-    std::io::stdout().flush().map_err(|e| e.to_string())?;
+    // The one line on stdout: `marc hil --target host` reads the port from it (and then
+    // closes the pipe: everything else goes to stderr).
+    let mut stdout = std::io::stdout();
+    writeln!(stdout, "listening on {addr}").and_then(|()| stdout.flush()).map_err(|e| e.to_string())?;
+    eprintln!("marc hil-serve: {task}, bundle {}, one connection", path.display());
     let (mut stream, peer) = listener.accept().map_err(|e| format!("accepting on {addr}: {e}"))?;
     let stats = serve(&mut controller, &mut stream).map_err(|e| format!("serving {peer}: {e}"))?;
     eprintln!(
