@@ -18,7 +18,9 @@ fn serve(responder: &mut Responder, controller: &mut Controller<'_>, bytes: &[u8
     let mut plant = Decoder::new();
     let mut answers = Vec::new();
     for &b in bytes {
-        if let Some(Served::Command { len, .. } | Served::Reset { len }) = responder.push(b, controller, &mut out) {
+        if let Some(Served::Command { len, .. } | Served::Reset { len }) =
+            responder.push(b, controller, &mut out)
+        {
             plant.push_bytes(&out[..len], |r| answers.push(r.expect("the answer decodes").message));
         }
     }
@@ -90,7 +92,8 @@ fn a_hold_answers_the_last_frame_and_changes_nothing() {
     let frame = selftest::first_frame(held.task(), &left);
     serve(&mut responder, &mut held, &sensor_bytes(0, &frame));
     plain.step(&frame);
-    let Some(Served::Command { len, faults }) = responder.hold(&held, Faults::STALE_TIMESTAMP, &mut out) else {
+    let Some(Served::Command { len, faults }) = responder.hold(&held, Faults::STALE_TIMESTAMP, &mut out)
+    else {
         panic!("a hold after a frame")
     };
     assert_eq!(faults, Faults::STALE_TIMESTAMP);
@@ -123,9 +126,11 @@ fn command_frames_and_garbage_are_not_answered() {
     let mut tx = [0u8; MAX_ENCODED_LEN];
     let n = encode_command(0, &CommandFrame::default(), &mut tx).expect("encode");
     let mut out = [0u8; MAX_ENCODED_LEN];
-    let served: Vec<Served> = tx[..n].iter().filter_map(|&b| responder.push(b, &mut controller, &mut out)).collect();
+    let served: Vec<Served> =
+        tx[..n].iter().filter_map(|&b| responder.push(b, &mut controller, &mut out)).collect();
     assert_eq!(served, [Served::Ignored]);
     let garbage = [0x00, 0x13, 0x37, 0x42, 0x00];
-    let served: Vec<Served> = garbage.iter().filter_map(|&b| responder.push(b, &mut controller, &mut out)).collect();
+    let served: Vec<Served> =
+        garbage.iter().filter_map(|&b| responder.push(b, &mut controller, &mut out)).collect();
     assert!(matches!(served[..], [Served::Dropped(_)]), "{served:?}");
 }

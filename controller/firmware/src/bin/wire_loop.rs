@@ -27,10 +27,10 @@
 #![no_main]
 #![deny(unsafe_code)]
 
-#[path = "../stack.rs"]
-mod stack;
 #[path = "../board.rs"]
 mod board;
+#[path = "../stack.rs"]
+mod stack;
 
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
@@ -69,7 +69,9 @@ fn main() -> ! {
     core.SYST.clear_current();
     core.SYST.enable_counter();
     let painted = stack::paint(stack::sp());
-    let Some(board::Board { mut uart0, mut timer0 }) = board::Board::take() else { fail("board peripherals") };
+    let Some(board::Board { mut uart0, mut timer0 }) = board::Board::take() else {
+        fail("board peripherals")
+    };
     timer0.start_free_running();
     // Borrowed in place, never moved: a move would copy the 21 KB controller in this frame.
     let mut booted = Controller::from_bytes(BUNDLE);
