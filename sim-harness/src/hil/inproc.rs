@@ -47,8 +47,8 @@ impl Link for InProcess<'_> {
         Ok(())
     }
 
-    /// What the controller answered so far; `Ok(0)` at once when nothing (waiting would not
-    /// change that: the controller runs inside [`Link::send`]).
+    /// What the controller answered so far; `Ok(0)` at once when nothing (the controller runs
+    /// inside [`Link::send`]: see [`Link::answers_at_once`]).
     fn recv(&mut self, buf: &mut [u8], _timeout: Duration) -> Result<usize, HilError> {
         let n = buf.len().min(self.inbox.len());
         for (slot, byte) in buf.iter_mut().zip(self.inbox.drain(..n)) {
@@ -59,5 +59,9 @@ impl Link for InProcess<'_> {
 
     fn peer(&self) -> String {
         "the in-process controller".into()
+    }
+
+    fn answers_at_once(&self) -> bool {
+        true
     }
 }

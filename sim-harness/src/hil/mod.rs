@@ -44,6 +44,11 @@ pub trait Link {
     fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, HilError>;
     /// Where the link goes, for messages ("in process", "tcp 127.0.0.1:40123").
     fn peer(&self) -> String;
+    /// The peer answers inside [`Link::send`] (nothing comes later): an empty receive means
+    /// no answer, and waiting would not change that.
+    fn answers_at_once(&self) -> bool {
+        false
+    }
 }
 
 /// Why a run over a link stopped.
@@ -248,6 +253,9 @@ impl<L: Link> Lockstep<L> {
                 return Err(HilError::Timeout { peer: self.link.peer(), awaiting: awaiting.into(), waited });
             };
             let n = self.link.recv(&mut self.rx, left)?;
+            if n == 0 && self.link.answers_at_once() {
+                return Err(HilError::Timeout { peer: self.link.peer(), awaiting: awaiting.into(), waited });
+            }
             let decoded = &mut self.decoded;
             self.decoder.push_bytes(self.rx.get(..n).unwrap_or_default(), |result| {
                 if let Ok(frame) = result {
