@@ -16,8 +16,9 @@
 //!
 //! Why SysTick wraps every 10 µs: QEMU's CMSDK UART model takes the next received byte from
 //! the socket only when its main loop wakes, and a guest reading DATA does not wake it; a
-//! timer expiring does. At SysTick's longest period (0.67 s) a 360-byte frame took minutes;
-//! at 10 µs, a few ms. A board's UART needs none of this.
+//! timer expiring does. At SysTick's longest period (0.67 s) the first byte after power-up
+//! waited 0.9 s and a cycle's round trip was about 67 ms; at 10 µs, 20-30 ms (QEMU 7.2,
+//! `-icount shift=0`, a loaded 2-core host). A board's UART needs none of this.
 //!
 //! Semihosting lines (QEMU's stdout): the boot line, and at each reset after a run the run's
 //! cycles, TIMER0 ticks (25 MHz) per answered sensor frame (decode, step, encode: mean and max;
