@@ -186,10 +186,10 @@ impl<'a> Controller<'a> {
 
     /// The hold command answering `frame` with `faults`, the controller's state unchanged: what
     /// a caller outside the cycle sends when it has no new frame to step (a link watchdog
-    /// repeating the last frame it had). Joint targets are `frame`'s joint angles (or the last
-    /// command's where those are not finite), speeds zero, steer angles and grippers kept.
+    /// repeating the last frame it had). Joint targets as for a frame the gate refuses with
+    /// `faults` ([`command::hold`]), speeds zero, steer angles and grippers kept.
     pub fn hold(&self, frame: &SensorFrame, faults: Faults) -> CommandFrame {
-        command::hold(frame, &self.last_command, &self.arms, faults)
+        command::hold(frame, &self.last_command, self.cycle > 0, &self.arms, faults)
     }
 
     /// One control cycle.
