@@ -409,3 +409,44 @@ fn trace_of_task_4_shows_the_base_closing_in_on_the_handles() {
     // The policy drives the base first; the controller closes in on the handles later.
     assert!(!closing[0] && closing.iter().any(|&c| c), "closing in at cycles {closing:?}");
 }
+
+/// `--policy`: the adversaries run through the CLI, are named in the JSON, command other bits
+/// than the shipped networks, and an unknown name is refused with the choices.
+#[test]
+fn eval_runs_the_adversaries_in_place_of_the_networks() {
+    let mut hashes = Vec::new();
+    for policy in ["shipped", "zero", "random", "random-net"] {
+        let json = std::env::temp_dir().join(format!("marc-cli-policy-{policy}-{}.json", std::process::id()));
+        let j = json.to_str().expect("utf-8 path");
+        let args = [
+            "eval",
+            "--task",
+            "bolt-pick-place",
+            "--episodes",
+            "1",
+            "--mode",
+            "kinematic",
+            "--max-time",
+            "1",
+            "--policy",
+            policy,
+            "--json",
+            j,
+        ];
+        let (ok, out, err) = marc(&args);
+        assert!(ok, "{err}");
+        assert!(out.contains(&format!("policy {policy}")), "{out}");
+        let table: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).expect("eval json")).expect("eval JSON");
+        assert_eq!(table[0]["policy"], policy);
+        assert_eq!(table[0]["self_collisions_per_episode"], 0.0, "{policy}");
+        hashes.push(table[0]["command_hash"].as_str().expect("hash").to_string());
+        let _ = std::fs::remove_file(&json);
+    }
+    for (i, a) in hashes.iter().enumerate() {
+        assert!(hashes[i + 1..].iter().all(|b| b != a), "{hashes:?}");
+    }
+    let (ok, _, err) = marc(&["eval", "--policy", "nonsense", "--episodes", "1"]);
+    assert!(!ok);
+    assert!(err.contains("random-net"), "{err}");
+}
