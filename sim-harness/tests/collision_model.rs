@@ -160,8 +160,10 @@ enum FilterBody {
     Moving { arm: usize, body: usize },
     /// Arm `arm`'s base link, a static body of its mount.
     Mount { arm: usize },
-    /// The torso (column and plate) or the base's deck.
-    Platform,
+    /// The torso (column and plate).
+    Torso,
+    /// The base: the filter models its deck (the top box), not the two boxes under it.
+    PartlyModelled,
     /// Not in the filter's model.
     Unmodelled,
 }
@@ -171,7 +173,8 @@ fn filter_body(part: RobotPart) -> FilterBody {
         RobotPart::ArmLink(arm, 0) => FilterBody::Mount { arm },
         RobotPart::ArmLink(arm, k) => FilterBody::Moving { arm, body: k - 1 },
         RobotPart::Gripper(arm) | RobotPart::Finger(arm, _) => FilterBody::Moving { arm, body: GRIPPER_BODY },
-        RobotPart::Torso | RobotPart::Base => FilterBody::Platform,
+        RobotPart::Torso => FilterBody::Torso,
+        RobotPart::Base => FilterBody::PartlyModelled,
         RobotPart::Wheel(_) => FilterBody::Unmodelled,
     }
 }
@@ -185,9 +188,9 @@ fn guarded(a: FilterBody, b: FilterBody) -> bool {
             let mount = if owner == 0 { StaticOwner::LeftMount } else { StaticOwner::RightMount };
             !is_mount_neighbour(arm, body, mount)
         }
-        // The deck and the torso column are checked against every arm body (the plate, under
-        // both mounts, against links 3 on).
-        (Moving { .. }, Platform) | (Platform, Moving { .. }) => true,
+        // The torso column is checked against every arm body (the plate, under both mounts,
+        // against links 3 on).
+        (Moving { .. }, Torso) | (Torso, Moving { .. }) => true,
         // Both fixed to the torso, 0.44 m apart: they never move.
         (Mount { .. }, Mount { .. }) => true,
         _ => false,
@@ -196,8 +199,8 @@ fn guarded(a: FilterBody, b: FilterBody) -> bool {
 
 /// One definition of what may not touch: every pair the judge counts as a self-collision is
 /// kept apart by the safety filter, or cannot touch within the joint limits (sampled here), or
-/// is a listed gap. The gap: the wheels are not in the filter's collision model yet (adding
-/// them changes the robot model hash every bundle carries).
+/// is a listed gap. The gap: the wheels, and the base below its deck, are not in the filter's
+/// collision model yet (adding them changes the robot model hash every bundle carries).
 #[test]
 fn the_judges_self_collision_pairs_are_guarded_by_the_filter() {
     let robot = load_shipped().expect("shipped URDF");
@@ -217,12 +220,10 @@ fn the_judges_self_collision_pairs_are_guarded_by_the_filter() {
             _ => gaps.push((parts[i], parts[j])),
         }
     }
-    assert!(
-        gaps.iter().all(|(a, b)| matches!(a, RobotPart::Wheel(_)) || matches!(b, RobotPart::Wheel(_))),
-        "{gaps:?}"
-    );
-    // 4 wheels × (7 links + gripper + 2 fingers) × 2 arms.
-    assert_eq!(gaps.len(), 80, "{gaps:?}");
+    let platform = |p: &RobotPart| matches!(p, RobotPart::Wheel(_) | RobotPart::Base);
+    assert!(gaps.iter().all(|(a, b)| platform(a) || platform(b)), "{gaps:?}");
+    // (4 wheels + the base) × (7 links + gripper + 2 fingers) × 2 arms.
+    assert_eq!(gaps.len(), 100, "{gaps:?}");
     assert!(!unguarded_same_arm.is_empty());
     // The unguarded pairs of one arm never touch at 20,000 seeded random configurations within
     // the joint limits, fingers open (the most they reach).
