@@ -20,8 +20,11 @@ use marc_controller::task::TaskId;
 use marc_controller::wire::DropReason;
 use marc_sim::env::TaskEnv;
 use marc_sim::eval::ControllerStats;
-use marc_sim::hil::{InProcess, Link, LinkFigures, Lockstep, TcpLink, run_episode, serve};
-use marc_sim::world::Fidelity;
+use marc_sim::hil::{
+    FaultCounts, FaultKind, FaultSpec, FaultyLink, InProcess, Link, LinkFigures, Lockstep, TcpLink,
+    run_episode, run_episode_faulted, serve,
+};
+use marc_sim::world::{Fidelity, World};
 
 use super::eval::{percentile, shipped_bundle};
 
@@ -92,6 +95,11 @@ pub struct HilArgs {
     /// image's tick counts are not instruction counts).
     #[arg(long)]
     no_icount: bool,
+    /// inproc: inject seeded faults between framing and transport and into the plant's sensor
+    /// frames, e.g. `drop=0.1`, `burst=20`, `corrupt=0.01,nan=0.01`, `restart=500`; a cycle
+    /// without a command is held by the plant (docs/hil.md, "Fault injection").
+    #[arg(long, value_name = "SPEC")]
+    faults: Option<String>,
     /// Write the rows as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -345,14 +353,25 @@ struct TaskRun {
     self_collisions: u64,
     object_collisions: u64,
     figures: LinkFigures,
+    /// With `--faults`: what was injected, and the controller's decoder.
+    faults: Option<(FaultCounts, marc_controller::wire::LinkStats)>,
     wall_s: f64,
 }
+
+/// One episode's runner: `run_episode`, or `run_episode_faulted`.
+type EpisodeFn<L> =
+    fn(
+        &mut World,
+        &mut Lockstep<L>,
+        f64,
+    ) -> Result<(marc_sim::outcome::EpisodeOutcome, ControllerStats), marc_sim::hil::HilError>;
 
 fn run_task<L: Link>(
     args: &HilArgs,
     task: TaskId,
     fidelity: Fidelity,
     lockstep: &mut Lockstep<L>,
+    episode: EpisodeFn<L>,
 ) -> Result<TaskRun, String> {
     let mut env = TaskEnv::shipped(task, fidelity).map_err(|e| e.to_string())?;
     let started = Instant::now();
@@ -364,11 +383,12 @@ fn run_task<L: Link>(
         self_collisions: 0,
         object_collisions: 0,
         figures: LinkFigures::default(),
+        faults: None,
         wall_s: 0.0,
     };
     for k in 0..args.episodes {
         env.reset(args.seed + k);
-        let (o, s) = run_episode(env.world_mut(), lockstep, args.max_time)
+        let (o, s) = episode(env.world_mut(), lockstep, args.max_time)
             .map_err(|e| format!("{task}, seed {}: {e}", args.seed + k))?;
         run.totals.merge(&s);
         for a in 0..2 {
@@ -386,11 +406,11 @@ fn run_task<L: Link>(
 }
 
 /// "0", or "bad CRC 2, too short 1".
-fn drops_by_cause(f: &LinkFigures) -> String {
+fn drops_by_cause(stats: &marc_controller::wire::LinkStats) -> String {
     let causes: Vec<String> = DropReason::ALL
         .iter()
-        .filter(|&&r| f.received.dropped(r) > 0)
-        .map(|&r| format!("{} {}", r.name(), f.received.dropped(r)))
+        .filter(|&&r| stats.dropped(r) > 0)
+        .map(|&r| format!("{} {}", r.name(), stats.dropped(r)))
         .collect();
     if causes.is_empty() { "0".into() } else { causes.join(", ") }
 }
@@ -408,6 +428,13 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
     if !(args.deadline_ms > 0.0) || !(args.timeout_s > 0.0) || !(args.max_time > 0.0) {
         return Err("--deadline-ms, --timeout-s and --max-time must be positive".into());
     }
+    let faults = match &args.faults {
+        None => None,
+        Some(_) if args.target != Target::Inproc => {
+            return Err("--faults needs --target inproc: over a real transport a lost frame could only be told from a slow one by the wall clock".into());
+        }
+        Some(spec) => Some(FaultSpec::parse(spec, args.seed)?),
+    };
     let deadline = Duration::from_secs_f64(args.deadline_ms / 1000.0);
     let timeout = Duration::from_secs_f64(args.timeout_s);
     println!(
@@ -423,6 +450,7 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
     let mut table3 = Vec::new();
     let mut links = Vec::new();
     let mut firmware_lines = Vec::new();
+    let mut fault_lines = Vec::new();
     for task in tasks {
         let (path, bytes) = load_bundle(task, args.bundle.as_deref())?;
         let mut firmware = None;
@@ -430,9 +458,23 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
             Target::Inproc => {
                 let controller =
                     Controller::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
-                let mut lockstep =
-                    Lockstep::new(InProcess::new(controller)).with_deadline(deadline).with_timeout(timeout);
-                (run_task(args, task, fidelity, &mut lockstep)?, lockstep.link().peer())
+                let link = InProcess::new(controller);
+                match &faults {
+                    None => {
+                        let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
+                        (run_task(args, task, fidelity, &mut lockstep, run_episode)?, lockstep.link().peer())
+                    }
+                    Some(spec) => {
+                        let link = FaultyLink::new(link, spec.clone())?;
+                        let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
+                        let mut run = run_task(args, task, fidelity, &mut lockstep, |w, l, t| {
+                            run_episode_faulted(w, l, t).map(|(o, s, _)| (o, s))
+                        })?;
+                        let link = lockstep.link();
+                        run.faults = Some((*link.counts(), link.inner().controller_stats().clone()));
+                        (run, link.peer())
+                    }
+                }
             }
             Target::Host => {
                 let (server, link) = match args.connect {
@@ -443,7 +485,7 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
                     }
                 };
                 let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
-                let run = run_task(args, task, fidelity, &mut lockstep)?;
+                let run = run_task(args, task, fidelity, &mut lockstep, run_episode)?;
                 let peer = lockstep.link().peer();
                 // Closing the link ends the server.
                 drop(lockstep);
@@ -479,7 +521,7 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
                     ));
                 }
                 let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
-                let run = run_task(args, task, fidelity, &mut lockstep)?;
+                let run = run_task(args, task, fidelity, &mut lockstep, run_episode)?;
                 // Each episode's closing reset made the image print its run.
                 let runs: Vec<FirmwareRun> = (0..args.episodes)
                     .map_while(|_| qemu.next_line(Duration::from_secs(5), parse_run))
@@ -519,7 +561,7 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
             f.deadline_misses,
             f.sent,
             f.received.decoded,
-            drops_by_cause(f),
+            drops_by_cause(&f.received),
             f.stale_commands,
             f.held_cycles,
         ));
@@ -536,9 +578,35 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
             "deadline_ms": args.deadline_ms, "deadline_misses": f.deadline_misses,
             "frames_sent": f.sent, "bytes_sent": f.bytes_sent, "frames_received": f.received.decoded, "bytes_received": f.received.bytes,
             "dropped": drops, "dropped_total": f.received.total_dropped(), "missing": f.received.missing, "out_of_order": f.received.out_of_order,
-            "stale_commands": f.stale_commands, "unexpected_frames": f.unexpected, "held_cycles": f.held_cycles,
+            "stale_commands": f.stale_commands, "unexpected_frames": f.unexpected, "held_cycles": f.held_cycles, "missed_commands": f.missed_commands,
             "wall_s": run.wall_s, "command_hash": hash,
         });
+        if let Some((counts, remote)) = &run.faults {
+            fault_lines.push(format!(
+                "| {task} | {} | {} | {} | {} | {} | {} | {} |",
+                counts.summary(),
+                f.missed_commands,
+                f.held_cycles,
+                drops_by_cause(&f.received),
+                drops_by_cause(remote),
+                f.stale_commands,
+                f.received.out_of_order,
+            ));
+            let injected: serde_json::Map<String, serde_json::Value> =
+                FaultKind::ALL.iter().map(|&k| (k.name().to_string(), counts.of(k).into())).collect();
+            let downlink: serde_json::Map<String, serde_json::Value> = FaultKind::ALL
+                .iter()
+                .map(|&k| (k.name().to_string(), counts.downlink_of(k).into()))
+                .collect();
+            let remote_drops: serde_json::Map<String, serde_json::Value> =
+                DropReason::ALL.iter().map(|&r| (r.name().to_string(), remote.dropped(r).into())).collect();
+            row["faults"] = serde_json::json!({
+                "spec": faults.as_ref().map(ToString::to_string), "injected": injected, "injected_on_commands": downlink,
+                "missed_commands": f.missed_commands, "held_cycles": f.held_cycles,
+                "controller_dropped": remote_drops, "controller_missing": remote.missing, "controller_out_of_order": remote.out_of_order,
+                "plant_out_of_order": f.received.out_of_order,
+            });
+        }
         if let Some((runs, image)) = firmware {
             let cycles: u64 = runs.iter().map(|r| r.cycles).sum();
             let mean = runs.iter().map(|r| r.ticks_mean * r.cycles).sum::<u64>() / cycles.max(1);
@@ -582,6 +650,17 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
     }
     for line in &firmware_lines {
         println!("{line}");
+    }
+    if let Some(spec) = &faults {
+        println!();
+        println!("faults {spec}; a cycle without a command is the plant's missed-command hold");
+        println!(
+            "| task | injected | missed commands | held cycles | plant decoder dropped | controller decoder dropped | stale commands | plant out of order |"
+        );
+        println!("|---|---|---|---|---|---|---|---|");
+        for line in &fault_lines {
+            println!("{line}");
+        }
     }
     if let Some(p) = &args.json {
         let text = serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?;

@@ -64,4 +64,16 @@ impl Link for InProcess<'_> {
     fn answers_at_once(&self) -> bool {
         true
     }
+
+    /// As at power-up: the controller reset, a fresh responder (its decoder and sequence
+    /// numbers from zero).
+    fn restart_remote(&mut self) -> bool {
+        self.controller.reset();
+        self.responder = Responder::new();
+        true
+    }
+
+    fn remote_stats(&self) -> Option<LinkStats> {
+        Some(*self.responder.stats())
+    }
 }

@@ -16,9 +16,14 @@
 //! - [`run_episode`]: one episode, judged by [`Monitor`] like `marc eval`'s;
 //! - [`serve`]: the controller's end over TCP on the host (`marc hil-serve`).
 
+mod faults;
 mod inproc;
 mod tcp;
 
+pub use faults::{
+    Applied, CycleRecord, FaultCounts, FaultKind, FaultSet, FaultSpec, FaultyLink, JUMP_M,
+    OUT_OF_RANGE_OFFSET_RAD, missed_hold, run_episode_faulted,
+};
 pub use inproc::InProcess;
 pub use tcp::{TcpLink, serve};
 
@@ -48,6 +53,15 @@ pub trait Link {
     /// no answer, and waiting would not change that.
     fn answers_at_once(&self) -> bool {
         false
+    }
+    /// Restarts the controller without telling the plant (fault injection); `false` where the
+    /// link cannot.
+    fn restart_remote(&mut self) -> bool {
+        false
+    }
+    /// The controller's decoder, where the link can see it.
+    fn remote_stats(&self) -> Option<LinkStats> {
+        None
     }
 }
 
@@ -120,6 +134,9 @@ pub struct LinkFigures {
     /// Command frames that answered no frame being awaited (a remote watchdog's hold, or an
     /// answer to an earlier frame); not applied.
     pub stale_commands: u64,
+    /// Cycles that no command answered (an answering-at-once link only: the plant then holds,
+    /// [`Lockstep::exchange_or_miss`]).
+    pub missed_commands: u64,
     /// Frames of a kind the plant does not expect (a sensor frame, or a reset it did not ask
     /// for); ignored.
     pub unexpected: u64,
@@ -185,6 +202,11 @@ impl<L: Link> Lockstep<L> {
         &self.link
     }
 
+    /// The link, mutably (a fault injector's controls).
+    pub fn link_mut(&mut self) -> &mut L {
+        &mut self.link
+    }
+
     /// The link, to hand it back.
     pub fn into_link(self) -> L {
         self.link
@@ -221,6 +243,21 @@ impl<L: Link> Lockstep<L> {
         self.figures.deadline_misses += u64::from(rtt > self.deadline);
         self.figures.held_cycles += u64::from(command.status.faults.forces_hold());
         Ok((command, rtt))
+    }
+
+    /// [`Lockstep::exchange`], where a link that answers at once and gave no answer is a
+    /// missed command (`None`, counted) rather than [`HilError::Timeout`].
+    pub fn exchange_or_miss(
+        &mut self,
+        frame: &SensorFrame,
+    ) -> Result<Option<(CommandFrame, Duration)>, HilError> {
+        match self.exchange(frame) {
+            Err(HilError::Timeout { .. }) if self.link.answers_at_once() => {
+                self.figures.missed_commands += 1;
+                Ok(None)
+            }
+            other => other.map(Some),
+        }
     }
 
     fn transmit(&mut self, bytes: &[u8]) -> Result<(), HilError> {
