@@ -731,3 +731,48 @@ pub fn run_episode_faulted<L: Link>(
     lockstep.reset()?;
     Ok((monitor.outcome(world), stats, trace))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spec_parses_and_prints_back() {
+        let spec = FaultSpec::parse("drop=0.1, burst=20, outage=5@50, restart=500, nan=0.01", 3).unwrap();
+        assert_eq!(spec.rate(FaultKind::Drop), 0.1);
+        assert_eq!(spec.burst, Some((20, 200)));
+        assert_eq!(spec.outage, Some((5, 50)));
+        assert_eq!(spec.restart_every, Some(500));
+        assert_eq!(spec.to_string(), "drop=0.1,nan=0.01,burst=20@200,outage=5@50,restart=500,seed=3");
+        assert_eq!(FaultSpec::parse(&spec.to_string(), 0).unwrap(), spec);
+        for (bad, names) in [
+            ("drop=-1", "\"drop=-1\""),
+            ("jitter=0.1", "unknown fault kind"),
+            ("burst=0", "whole number of cycles"),
+            ("seed=x", "\"seed=x\""),
+        ] {
+            let e = FaultSpec::parse(bad, 0).unwrap_err();
+            assert!(e.contains(names), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn corruption_and_truncation_keep_one_frame() {
+        let link = FaultyLink::new(super::super::InProcess::new(test_controller()), FaultSpec::default());
+        let mut link = link.unwrap();
+        for _ in 0..500 {
+            let mut frame = vec![0, 1, 2, 4, 8, 16, 32, 64, 128, 0];
+            link.corrupt(&mut frame);
+            assert!(frame[1..frame.len() - 1].iter().all(|&b| b != 0), "{frame:?}");
+            let mut frame = vec![0, 1, 2, 3, 4, 5, 0];
+            link.truncate(&mut frame);
+            assert!((2..=5).contains(&frame.len()), "{frame:?}");
+        }
+    }
+
+    fn test_controller() -> marc_controller::Controller<'static> {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../policy-export/bundles/bolt-pick-place.bundle");
+        let bytes: &'static [u8] = Box::leak(std::fs::read(path).unwrap().into_boxed_slice());
+        marc_controller::Controller::from_bytes(bytes).unwrap()
+    }
+}
