@@ -471,7 +471,7 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
                             run_episode_faulted(w, l, t).map(|(o, s, _)| (o, s))
                         })?;
                         let link = lockstep.link();
-                        run.faults = Some((*link.counts(), link.inner().controller_stats().clone()));
+                        run.faults = Some((*link.counts(), *link.inner().controller_stats()));
                         (run, link.peer())
                     }
                 }

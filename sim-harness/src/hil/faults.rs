@@ -546,7 +546,9 @@ impl<L: Link> FaultyLink<L> {
         // Last cycle's late commands arrive before this cycle's answer.
         let late = std::mem::take(&mut self.late);
         self.inbox.extend(late);
-        if self.spec.restart_every.is_some_and(|n| self.cycle % n == 0) && self.inner.restart_remote() {
+        if self.spec.restart_every.is_some_and(|n| self.cycle.is_multiple_of(n))
+            && self.inner.restart_remote()
+        {
             self.inject(FaultKind::Restart, Way::Up);
         }
         if let Some(window) = self.spec.outage
