@@ -64,6 +64,12 @@ impl Side {
         }
     }
 
+    /// The side of array index `index`: 0 left, any other right (the harness numbers arms 0
+    /// and 1).
+    pub const fn from_index(index: usize) -> Side {
+        if index == 0 { Side::Left } else { Side::Right }
+    }
+
     /// 0 for left, 1 for right (array index).
     pub const fn index(self) -> usize {
         match self {

@@ -164,7 +164,7 @@ impl Expert {
 
     /// Arm `arm`'s action for stage `stage`, from the world as it is now.
     fn plan(&self, world: &World, arm: usize, stage: usize) -> Action {
-        let spec = self.task.spec().arm(if arm == 0 { Side::Left } else { Side::Right });
+        let spec = self.task.spec().arm(Side::from_index(arm));
         let rules = spec.rules;
         if rules.lifts_with_partner {
             self.plan_box(world, arm, stage)

@@ -125,7 +125,7 @@ impl Monitor {
         let out = &mut self.outcome;
         out.time_s = world.time_s();
         let spec = task.spec();
-        let arm = |a: usize| spec.arm(if a == 0 { Side::Left } else { Side::Right });
+        let arm = |a: usize| spec.arm(Side::from_index(a));
         let objects = [0, 1].map(|a| slot_object(world, arm(a).object_slot));
         let held = [0, 1].map(|a| objects[a].is_some_and(|i| world.held_by(a) == Some(i)));
         // Picks first, the giver's before the taker's (the taker's pick is the receipt).

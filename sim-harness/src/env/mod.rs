@@ -98,11 +98,6 @@ fn object_of_slot(world: &World, slot: usize) -> Option<usize> {
     world.scene().objects.iter().position(|o| o.slot == slot)
 }
 
-/// The side of arm `arm` (0 left, 1 right).
-fn side_of(arm: usize) -> Side {
-    if arm == 0 { Side::Left } else { Side::Right }
-}
-
 /// Rotation angle of `r`, rad in [0, π].
 fn rotation_angle(r: &Matrix3<f64>) -> f64 {
     ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0).acos()
@@ -245,7 +240,7 @@ impl TaskEnv {
 
     /// Arm `arm`'s part in the task (the controller's task spec).
     fn arm_spec(&self, arm: usize) -> &'static ArmSpec {
-        self.task.spec().arm(side_of(arm))
+        self.task.spec().arm(Side::from_index(arm))
     }
 
     /// The object (index into the world's objects) arm `arm` works on.
