@@ -56,8 +56,8 @@ const GOLDEN_BOLT_PICK_PLACE_DYNAMIC: u64 = 0xfcc6_2752_b588_7afe;
 const GOLDEN_BOLT_PICK_PLACE_KINEMATIC: u64 = 0x0f83_46e6_dd86_257a;
 const GOLDEN_BEAM_PLATE_DYNAMIC: u64 = 0x98b1_4a02_c86e_ee9c;
 const GOLDEN_BEAM_PLATE_KINEMATIC: u64 = 0xa3aa_fdc9_c0af_990f;
-const GOLDEN_BOX_TRANSPORT_DYNAMIC: u64 = 0x672a_5fc5_4f78_63dd;
-const GOLDEN_BOX_TRANSPORT_KINEMATIC: u64 = 0x8c19_4a37_314f_cce5;
+const GOLDEN_BOX_TRANSPORT_DYNAMIC: u64 = 0xde0b_e1c1_31bc_bd4d;
+const GOLDEN_BOX_TRANSPORT_KINEMATIC: u64 = 0x3c78_5b81_6557_029b;
 const GOLDEN_BOLT_HANDOVER_DYNAMIC: u64 = 0xb7cb_b667_c1e2_49d3;
 const GOLDEN_BOLT_HANDOVER_KINEMATIC: u64 = 0xaa01_4ee1_e7fa_d317;
 /// The command stream of these seeds, bit for bit: pinned before the controller was split by
@@ -121,9 +121,11 @@ fn beam_plate_bundle_kinematic_with_the_filter() {
 fn box_transport_bundle_dynamic_with_the_filter() {
     let t = evaluate(TaskId::BoxTransport, Fidelity::Dynamic, 30);
     assert_stream(&t, GOLDEN_BOX_TRANSPORT_DYNAMIC);
-    // Measured on these 30 seeds: success 100 / 100 % (30/30; 26/30 before the base closed in
-    // on handles out of reach, `Controller::box_closing`), no self-collision, no fallback.
-    assert!(t.success[0] >= 29 && t.success[1] >= 29, "{t:?}");
+    // Measured on these 30 seeds, the box at any yaw (the paper's randomisation): success 27
+    // / 27 of 30 (seeds 1,000,004 and 1,000,020, the box turned about 90° from the robot, the
+    // base still turning at 10 s; 1,000,029, the base stopped 60° off and the right grasp
+    // missed), no self-collision, no fallback.
+    assert!(t.success[0] >= 26 && t.success[1] >= 26, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }
@@ -132,8 +134,8 @@ fn box_transport_bundle_dynamic_with_the_filter() {
 fn box_transport_bundle_kinematic_with_the_filter() {
     let t = evaluate(TaskId::BoxTransport, Fidelity::Kinematic, 20);
     assert_stream(&t, GOLDEN_BOX_TRANSPORT_KINEMATIC);
-    // Measured on these 20 seeds: success 100 / 100 %.
-    assert!(t.success[0] >= 19 && t.success[1] >= 19, "{t:?}");
+    // Measured on these 20 seeds, the box at any yaw: success 18 / 18 of 20.
+    assert!(t.success[0] >= 17 && t.success[1] >= 17, "{t:?}");
     assert_eq!(t.self_collisions, 0, "{t:?}");
     assert_eq!(t.fallbacks, 0, "{t:?}");
 }

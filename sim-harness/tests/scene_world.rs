@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use marc_controller::task::TaskId;
 use marc_sim::robot::load_shipped as load_robot;
-use marc_sim::scene::{SceneSpec, load_shipped};
+use marc_sim::scene::{SceneSpec, load_shipped, shipped_scene_dir};
 use marc_sim::world::{Command, Fidelity, RobotGeometry, World};
 
 fn world(task: TaskId) -> World {
@@ -57,6 +57,59 @@ fn objects_start_inside_their_areas() {
             }
         }
     }
+}
+
+/// Task 1 with the paper's randomisation (a scene variant, not the shipped scene).
+fn shared_bolt_area() -> SceneSpec {
+    SceneSpec::from_file(shipped_scene_dir().join("variants").join("bolt-pick-place-shared-area.toml"))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn geometry() -> Arc<RobotGeometry> {
+    Arc::new(RobotGeometry::from_description(&load_robot().expect("robot")).expect("geometry"))
+}
+
+/// The paper's randomisation: task 4's box at any yaw (folded to the half turn that names its
+/// handles by side), task 1's two bolts anywhere in the one shared area (the variant scene),
+/// named by side, never overlapping, and often close together.
+#[test]
+fn the_shared_bolt_area_and_the_box_at_any_yaw_are_drawn_as_the_scenes_say() {
+    use std::f64::consts::FRAC_PI_2;
+    let yaw_of = |w: &World, i: usize| {
+        let m = w.objects()[i].pose.rotation.matrix();
+        m[(1, 0)].atan2(m[(0, 0)])
+    };
+    let mut w = world(TaskId::BoxTransport);
+    let (mut lowest, mut highest) = (f64::MAX, f64::MIN);
+    for seed in 0..2000 {
+        w.reset(seed);
+        let yaw = yaw_of(&w, 0);
+        assert!((-FRAC_PI_2 - 1e-12..FRAC_PI_2).contains(&yaw), "seed {seed}: {yaw}");
+        lowest = lowest.min(yaw);
+        highest = highest.max(yaw);
+        // The left handle's tag (slot 0, +y in the box's frame) is on the robot's left of the
+        // right one's.
+        let [left, right] = [0, 1].map(|slot| w.target_position(slot).expect("tag"));
+        assert!(left.y >= right.y, "seed {seed}: {left:?} {right:?}");
+    }
+    assert!(lowest < -1.5 && highest > 1.5, "{lowest} {highest}");
+
+    let mut w = World::new(Arc::new(shared_bolt_area()), geometry(), Fidelity::Kinematic);
+    let pair = w.scene().identical_pair.expect("task 1's bolts are an identical pair");
+    let (mut left_on_right_half, mut close, mut right_on_left_half) = (0, 0, 0);
+    for seed in 0..2000 {
+        w.reset(seed);
+        let [a, b] = pair.objects.map(|i| w.objects()[i].pose.translation.vector);
+        assert!(a.y >= b.y, "seed {seed}: the left arm's bolt is the one further left");
+        assert!((a - b).xy().norm() >= pair.min_separation_m, "seed {seed}: {a:?} {b:?}");
+        left_on_right_half += usize::from(a.y < 0.0);
+        right_on_left_half += usize::from(b.y > 0.0);
+        close += usize::from(a.y - b.y < 0.05);
+    }
+    // Both bolts on one half happens about a quarter of the time for each half; side by side
+    // within 5 cm of y about a quarter of the time.
+    assert!(left_on_right_half > 300 && right_on_left_half > 300, "{left_on_right_half} {right_on_left_half}");
+    assert!(close > 300, "{close}");
 }
 
 #[test]
@@ -154,6 +207,33 @@ fn malformed_scene_files_are_refused_with_the_place() {
         SceneSpec::from_toml(&box_scene.replace("on_object = \"box\"", "on_object = \"crate\""), "b.toml")
             .expect_err("unknown object");
     assert!(err.to_string().contains("no object is called \"crate\""), "{err}");
+    // A box whose handles are not half a turn apart cannot be half-turn symmetric.
+    let lopsided = box_scene.replacen("at = [0.0, 0.236, 0.22] }", "at = [0.0, 0.25, 0.22] }", 1);
+    assert_ne!(lopsided, box_scene);
+    let err = SceneSpec::from_toml(&lopsided, "b.toml").expect_err("lopsided box").to_string();
+    assert!(err.contains("objects[0] \"box\": half_turn_symmetric") && err.contains("parts[1]"), "{err}");
+    // Targets on it that half a turn does not swap.
+    let tags = box_scene.replacen("position = [0.0, -0.236, 0.22]", "position = [0.05, -0.236, 0.22]", 1);
+    assert_ne!(tags, box_scene);
+    let err = SceneSpec::from_toml(&tags, "b.toml").expect_err("tags not swapped").to_string();
+    assert!(err.contains("half_turn_symmetric") && err.contains("targets"), "{err}");
+    // An identical pair that is not identical, or does not share its area, or asks for more
+    // separation than the area allows.
+    let good = std::fs::read_to_string(shipped_scene_dir().join("variants/bolt-pick-place-shared-area.toml")).unwrap();
+    assert!(SceneSpec::from_toml(&good, "p.toml").is_ok());
+    let heavier = good.replacen("mass = 0.1", "mass = 0.2", 1);
+    let err = SceneSpec::from_toml(&heavier, "p.toml").expect_err("different masses").to_string();
+    assert!(err.contains("identical_pair: objects") && err.contains("differ in parts or mass"), "{err}");
+    let elsewhere = good.replacen("area_center = [0.66, 0.0, 0.40]", "area_center = [0.66, 0.1, 0.40]", 1);
+    assert_ne!(elsewhere, good);
+    let err = SceneSpec::from_toml(&elsewhere, "p.toml").expect_err("two areas").to_string();
+    assert!(err.contains("must share one area"), "{err}");
+    let apart = good.replace("min_separation = 0.03", "min_separation = 0.5");
+    let err = SceneSpec::from_toml(&apart, "p.toml").expect_err("too far apart").to_string();
+    assert!(err.contains("identical_pair: min_separation"), "{err}");
+    let unknown = good.replace("objects = [\"left bolt\", \"right bolt\"]", "objects = [\"left bolt\", \"nut\"]");
+    let err = SceneSpec::from_toml(&unknown, "p.toml").expect_err("unknown object").to_string();
+    assert!(err.contains("no object is called \"nut\""), "{err}");
 }
 
 #[test]

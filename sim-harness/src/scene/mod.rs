@@ -96,6 +96,23 @@ pub struct ObjectSpec {
     pub area_size: [f64; 2],
     /// Uniform yaw range at reset, rad.
     pub yaw_range: [f64; 2],
+    /// The body is the same after half a turn about z (its parts map onto each other, and
+    /// so do the two targets on it, checked at load): a yaw drawn anywhere in
+    /// [`ObjectSpec::yaw_range`] is folded into `[-π/2, π/2)`, the same body in the same place
+    /// with its two targets named by side (the box's handles: the left arm's is the one on
+    /// the robot's left). The bodies' distribution is the one drawn.
+    pub half_turn_symmetric: bool,
+}
+
+/// Two identical objects drawn in one shared area and named by side (task 1's bolts).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IdenticalPair {
+    /// The two objects ([`SceneSpec::objects`] indices): after the draw the first is the one
+    /// with the larger y (further left), so each arm's object is the one on its side.
+    pub objects: [usize; 2],
+    /// Smallest centre distance in the floor plane, m: closer draws are redrawn (bodies may
+    /// not overlap).
+    pub min_separation_m: f64,
 }
 
 /// Where a target is.
@@ -144,6 +161,8 @@ pub struct SceneSpec {
     pub targets: Vec<TargetSpec>,
     /// The robot's start.
     pub robot: RobotStart,
+    /// Identical objects named by side, if any.
+    pub identical_pair: Option<IdenticalPair>,
 }
 
 /// The folder of the shipped scene files.

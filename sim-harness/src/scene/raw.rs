@@ -7,7 +7,7 @@ use marc_ik::ARM_DOF;
 use serde::Deserialize;
 
 use super::{
-    FixedBody, ObjectSpec, RobotStart, SceneError, SceneSpec, TargetAnchor, TargetSpec, parse_role,
+    FixedBody, IdenticalPair, ObjectSpec, RobotStart, SceneError, SceneSpec, TargetAnchor, TargetSpec, parse_role,
     pose_xyz_yaw,
 };
 use crate::robot::Geometry;
@@ -26,6 +26,14 @@ pub(super) struct RawScene {
     objects: Vec<RawObject>,
     #[serde(default)]
     targets: Vec<RawTarget>,
+    identical_pair: Option<RawIdenticalPair>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawIdenticalPair {
+    objects: [String; 2],
+    min_separation: f64,
 }
 
 #[derive(Deserialize)]
@@ -72,6 +80,8 @@ struct RawObject {
     area_size: [f64; 2],
     #[serde(default)]
     yaw_range: [f64; 2],
+    #[serde(default)]
+    half_turn_symmetric: bool,
 }
 
 #[derive(Deserialize)]
@@ -219,7 +229,16 @@ impl RawScene {
                 area_center: o.area_center,
                 area_size: o.area_size,
                 yaw_range: o.yaw_range,
+                half_turn_symmetric: o.half_turn_symmetric,
             });
+            if o.half_turn_symmetric
+                && let Some(j) = unmatched_half_turn_part(&objects[k].parts)
+            {
+                return Err(err_at(
+                    "half_turn_symmetric",
+                    format!("parts[{j}] has no part of the same shape where half a turn about z takes it"),
+                ));
+            }
         }
 
         let mut targets = Vec::with_capacity(self.targets.len());
@@ -251,6 +270,95 @@ impl RawScene {
                 yaw: t.yaw,
             });
         }
-        Ok(SceneSpec { task, fixed, objects, targets, robot })
+        for (i, o) in objects.iter().enumerate().filter(|(_, o)| o.half_turn_symmetric) {
+            let on: Vec<&TargetSpec> =
+                targets.iter().filter(|t| t.anchor == TargetAnchor::Object(i)).collect();
+            let images = match on.as_slice() {
+                [] => true,
+                [a, b] => {
+                    let [ax, ay, az] = a.position;
+                    let [bx, by, bz] = b.position;
+                    (ax + bx).abs() < SYMMETRY_TOLERANCE_M
+                        && (ay + by).abs() < SYMMETRY_TOLERANCE_M
+                        && (az - bz).abs() < SYMMETRY_TOLERANCE_M
+                }
+                _ => false,
+            };
+            if !images {
+                return Err(SceneError::new(
+                    file,
+                    format!("objects[{i}] {:?}: half_turn_symmetric", o.name),
+                    "the targets on a half-turn symmetric object must be none, or two that half a turn \
+                     about z swaps",
+                ));
+            }
+        }
+        let identical_pair = match &self.identical_pair {
+            None => None,
+            Some(pair) => {
+                let err = |field: &str, problem: String| {
+                    SceneError::new(file, format!("identical_pair: {field}"), problem)
+                };
+                let index = |name: &String| {
+                    objects
+                        .iter()
+                        .position(|o| &o.name == name)
+                        .ok_or_else(|| err("objects", format!("no object is called {name:?}")))
+                };
+                let (a, b) = (index(&pair.objects[0])?, index(&pair.objects[1])?);
+                if a == b {
+                    return Err(err("objects", "names the same object twice".into()));
+                }
+                let (oa, ob) = (&objects[a], &objects[b]);
+                if oa.parts != ob.parts || oa.mass_kg != ob.mass_kg {
+                    return Err(err("objects", format!("{:?} and {:?} differ in parts or mass", oa.name, ob.name)));
+                }
+                if oa.area_center != ob.area_center || oa.area_size != ob.area_size || oa.yaw_range != ob.yaw_range {
+                    return Err(err(
+                        "objects",
+                        format!("{:?} and {:?} must share one area (area_center, area_size, yaw_range)", oa.name, ob.name),
+                    ));
+                }
+                // Two draws this close must be rare, or the redraws would bias the area.
+                let [sx, sy] = oa.area_size;
+                if !pair.min_separation.is_finite() || pair.min_separation < 0.0 || pair.min_separation > 0.25 * sx.min(sy) {
+                    return Err(err(
+                        "min_separation",
+                        format!(
+                            "must be between 0 and a quarter of the area's smaller side ({} m; got {})",
+                            0.25 * sx.min(sy),
+                            pair.min_separation
+                        ),
+                    ));
+                }
+                Some(IdenticalPair { objects: [a, b], min_separation_m: pair.min_separation })
+            }
+        };
+        Ok(SceneSpec { task, fixed, objects, targets, robot, identical_pair })
     }
+}
+
+/// How far a half-turned part or target may be from its image, m.
+const SYMMETRY_TOLERANCE_M: f64 = 1e-9;
+
+/// The first part that half a turn about the object's z axis does not take onto a part of the
+/// same shape and orientation (a box's image may be turned half a turn itself).
+fn unmatched_half_turn_part(parts: &[(Geometry, marc_ik::Pose<f64>)]) -> Option<usize> {
+    let half_turn = pose_xyz_yaw([0.0; 3], std::f64::consts::PI);
+    parts.iter().position(|(geometry, pose)| {
+        let image = half_turn * pose;
+        !parts.iter().any(|(g, p)| {
+            g == geometry
+                && (p.translation.vector - image.translation.vector).norm() < SYMMETRY_TOLERANCE_M
+                && {
+                    // Boxes, cylinders and capsules along z are symmetric under their own half
+                    // turn about z, so compare the axes up to sign.
+                    let (r, s) = (p.rotation.matrix(), image.rotation.matrix());
+                    (0..3).all(|c| {
+                        let (u, v) = (r.column(c), s.column(c));
+                        (u - v).norm() < 1e-9 || (u + v).norm() < 1e-9
+                    })
+                }
+        })
+    })
 }

@@ -82,6 +82,16 @@ pub const MAX_BASE_TURN_RAD_S: f64 = 1.0;
 /// object's grasp region, m (the fingers' 4 cm stroke centred on it).
 pub const CAPTURE_DISTANCE_M: f64 = 0.015;
 
+/// Most redraws of an identical pair drawn too close together (then the last draw stands).
+const IDENTICAL_PAIR_REDRAWS: usize = 64;
+
+/// `yaw` (rad) folded into `[-π/2, π/2)` by whole half turns: for a body that half a turn
+/// leaves the same, the same body in the same place.
+pub fn fold_half_turn(yaw: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    (yaw + FRAC_PI_2).rem_euclid(PI) - FRAC_PI_2
+}
+
 /// A grasp region of an object: a segment in its frame the fingertip centre may close on.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GraspRegion {
@@ -240,12 +250,38 @@ impl World {
             gripper_closed: [false; 2],
             wheels: [0.0; 8],
         };
-        for (state, spec) in self.objects.iter_mut().zip(self.scene.objects.iter()) {
+        let draw = |rng: &mut Rng, spec: &crate::scene::ObjectSpec| {
             let [cx, cy, cz] = spec.area_center;
             let x = cx + spec.area_size[0] * (rng.unit() - 0.5);
             let y = cy + spec.area_size[1] * (rng.unit() - 0.5);
-            let yaw = rng.uniform(spec.yaw_range[0], spec.yaw_range[1]);
-            *state = ObjectState { pose: pose_xyz_yaw([x, y, cz], yaw), held: [None; 2] };
+            let mut yaw = rng.uniform(spec.yaw_range[0], spec.yaw_range[1]);
+            if spec.half_turn_symmetric {
+                yaw = fold_half_turn(yaw);
+            }
+            ObjectState { pose: pose_xyz_yaw([x, y, cz], yaw), held: [None; 2] }
+        };
+        for (state, spec) in self.objects.iter_mut().zip(self.scene.objects.iter()) {
+            *state = draw(&mut rng, spec);
+        }
+        if let Some(pair) = self.scene.identical_pair {
+            let [a, b] = pair.objects;
+            let apart = |objects: &[ObjectState]| {
+                let d = objects[a].pose.translation.vector - objects[b].pose.translation.vector;
+                d.x.hypot(d.y) >= pair.min_separation_m
+            };
+            // The scene check keeps the separation under a quarter of the area's smaller side,
+            // so a redraw is rare (each one < 20 %); the cap only bounds the loop.
+            for _ in 0..IDENTICAL_PAIR_REDRAWS {
+                if apart(&self.objects) {
+                    break;
+                }
+                self.objects[a] = draw(&mut rng, &self.scene.objects[a]);
+                self.objects[b] = draw(&mut rng, &self.scene.objects[b]);
+            }
+            // Named by side: the first of the pair is the one further left (larger y).
+            if self.objects[a].pose.translation.vector.y < self.objects[b].pose.translation.vector.y {
+                self.objects.swap(a, b);
+            }
         }
         self.time_s = 0.0;
         self.refresh_poses();
