@@ -73,8 +73,16 @@ impl ControllerStats {
         self.filter_fallbacks += other.filter_fallbacks;
         self.faulted_cycles += other.faulted_cycles;
         self.cycle_ns.extend_from_slice(&other.cycle_ns);
-        self.command_hash = fnv1a64(self.command_hash, &other.command_hash.to_le_bytes());
+        self.command_hash = fold_episode_hash(self.command_hash, other.command_hash);
     }
+}
+
+/// A run's command hash after one more episode: FNV-1a 64 over the episode's hash (its little
+/// endian bytes), from [`FNV64_START`] before the first. A run's hash is so a fold of its
+/// episodes' hashes in seed order, which shards of the run can reproduce
+/// ([`crate::campaign`]).
+pub fn fold_episode_hash(run: u64, episode: u64) -> u64 {
+    fnv1a64(run, &episode.to_le_bytes())
 }
 
 fn f3(v: &nalgebra::Vector3<f64>) -> [f32; 3] {

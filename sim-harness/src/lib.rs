@@ -13,6 +13,7 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod campaign;
 pub mod env;
 mod error;
 pub mod eval;
@@ -25,6 +26,7 @@ pub mod render;
 pub mod rng;
 pub mod robot;
 pub mod scene;
+pub mod seeds;
 pub mod train;
 pub mod vec_env;
 pub mod world;

@@ -3,14 +3,22 @@
 //! is split into contiguous chunks, and results are written back in environment order.
 //!
 //! Finished episodes restart at once with the next seed of their environment's stream
-//! (`Rng::fork(seed, env)`), so a batch is a stream of episodes for training.
+//! ([`episode_stream`]), so a batch is a stream of episodes for training. The seeds are
+//! training seeds ([`crate::seeds::training_seed`]): never a validation or test seed.
 
 use crate::env::{Observations, StepOutcome, TaskEnv};
 use crate::rng::Rng;
+use crate::seeds::training_seed;
 use marc_controller::task::MAX_AGENTS;
 
 /// Action slots per agent in the flat action buffer (the longest action, the wheels').
 pub const ACTION_SLOTS: usize = 8;
+
+/// The stream environment `env` of a batch seeded `seed` draws its episodes' seeds from
+/// (through [`training_seed`]).
+pub fn episode_stream(seed: u64, env: u64) -> Rng {
+    Rng::fork(seed, env)
+}
 
 /// One environment's result of a batch step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,7 +43,7 @@ impl VecEnv {
     pub fn new(prototype: &TaskEnv, count: usize, threads: usize, seed: u64) -> Self {
         VecEnv {
             envs: vec![prototype.clone(); count],
-            streams: (0..count as u64).map(|k| Rng::fork(seed, k)).collect(),
+            streams: (0..count as u64).map(|k| episode_stream(seed, k)).collect(),
             threads: threads.max(1),
         }
     }
@@ -57,7 +65,7 @@ impl VecEnv {
 
     /// Resets every environment with the next seed of its stream.
     pub fn reset(&mut self) -> Vec<Observations> {
-        self.envs.iter_mut().zip(self.streams.iter_mut()).map(|(e, s)| e.reset(s.next_u64())).collect()
+        self.envs.iter_mut().zip(self.streams.iter_mut()).map(|(e, s)| e.reset(training_seed(s))).collect()
     }
 
     /// Steps every environment; `actions` holds, per environment, [`MAX_AGENTS`] ×
@@ -79,7 +87,7 @@ impl VecEnv {
                     let mut outcome = env.step(&[agent(0), agent(1), agent(2)]);
                     let reset = outcome.episode_done;
                     if reset {
-                        outcome.observations = env.reset(stream.next_u64());
+                        outcome.observations = env.reset(training_seed(stream));
                     }
                     *slot = Some(BatchStep { outcome, reset });
                 }

@@ -6,6 +6,7 @@ pub mod hil;
 pub mod kinematics;
 pub mod policy;
 pub mod robot;
+pub mod seeds;
 pub mod sim;
 pub mod trace;
 pub mod train;
