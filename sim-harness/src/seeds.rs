@@ -146,7 +146,7 @@ impl fmt::Display for SeedError {
             }
             SeedError::RunsPast { set, first, count } => write!(
                 f,
-                "--seed {first} with --episodes {count} runs past the end of the {set} set: {}; at most {} episodes from {first}",
+                "--seed {first} with --episodes {count} runs past the end of the {set} set: {}; it has {} seeds from {first} on",
                 describe(set),
                 set.seeds().end - first
             ),

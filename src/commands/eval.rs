@@ -565,24 +565,28 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
 fn read_shard(path: &Path) -> Result<NamedShard, String> {
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{name}: {e}"))?;
+    let damaged = match serde_json::from_str::<ShardFile>(&text) {
+        // The format and version are checked with the rest of the run by the merge.
+        Ok(file) => return Ok(NamedShard { name, file }),
+        Err(e) => e,
+    };
+    // Why not: another kind of file, another version, or a damaged shard.
     let value: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| format!("{name}: not JSON: {e}"))?;
     let (format, version) = (value.get("format"), value.get("version"));
-    if format.and_then(|f| f.as_str()) != Some(SHARD_FORMAT)
-        || version.and_then(|v| v.as_u64()) != Some(u64::from(SHARD_VERSION))
+    if format.and_then(|f| f.as_str()) == Some(SHARD_FORMAT)
+        && version.and_then(|v| v.as_u64()) == Some(u64::from(SHARD_VERSION))
     {
-        let found = match (format, version) {
-            (None, _) if value.is_array() => {
-                "a table of `marc eval --json`, not a shard: run with --shard K/N".into()
-            }
-            (None, _) => "no \"format\" field".into(),
-            (Some(f), v) => format!("format {f}, version {}", v.map_or("none".into(), |v| v.to_string())),
-        };
-        return Err(MergeError::NotAShard { name, found }.to_string());
+        return Err(format!("{name}: a damaged shard file: {damaged}"));
     }
-    let file: ShardFile =
-        serde_json::from_value(value).map_err(|e| format!("{name}: a damaged shard file: {e}"))?;
-    Ok(NamedShard { name, file })
+    let found = match (format, version) {
+        (None, _) if value.is_array() => {
+            "a table of `marc eval --json`, not a shard: run with --shard K/N".into()
+        }
+        (None, _) => "no \"format\" field".into(),
+        (Some(f), v) => format!("format {f}, version {}", v.map_or("none".into(), |v| v.to_string())),
+    };
+    Err(MergeError::NotAShard { name, found }.to_string())
 }
 
 /// `marc eval merge`.

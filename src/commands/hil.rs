@@ -27,6 +27,8 @@ use marc_sim::hil::{
 use marc_sim::world::{Fidelity, World};
 
 use super::eval::{percentile, shipped_bundle};
+use super::seeds::SeedArgs;
+use marc_sim::seeds::SeedRange;
 
 /// Where the controller runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -58,12 +60,11 @@ pub struct HilArgs {
     /// Task name (`all` for inproc and host; the QEMU image embeds one task's bundle).
     #[arg(long)]
     task: String,
-    /// Episodes per task (seeds from --seed on).
+    /// Episodes per task (seeds from --seed on, all in the --set).
     #[arg(long, default_value_t = 10)]
     episodes: u64,
-    /// First seed.
-    #[arg(long, default_value_t = 1_000_000)]
-    seed: u64,
+    #[command(flatten)]
+    seeds: SeedArgs,
     /// kinematic or dynamic.
     #[arg(long, default_value = "dynamic")]
     mode: String,
@@ -368,6 +369,7 @@ type EpisodeFn<L> =
 
 fn run_task<L: Link>(
     args: &HilArgs,
+    seeds: SeedRange,
     task: TaskId,
     fidelity: Fidelity,
     lockstep: &mut Lockstep<L>,
@@ -386,10 +388,10 @@ fn run_task<L: Link>(
         faults: None,
         wall_s: 0.0,
     };
-    for k in 0..args.episodes {
-        env.reset(args.seed + k);
+    for k in 0..seeds.count {
+        env.reset(seeds.seed(k));
         let (o, s) = episode(env.world_mut(), lockstep, args.max_time)
-            .map_err(|e| format!("{task}, seed {}: {e}", args.seed + k))?;
+            .map_err(|e| format!("{task}, seed {}: {e}", seeds.seed(k)))?;
         run.totals.merge(&s);
         for a in 0..2 {
             run.picked[a] += u64::from(o.picked[a]);
@@ -428,22 +430,24 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
     if !(args.deadline_ms > 0.0) || !(args.timeout_s > 0.0) || !(args.max_time > 0.0) {
         return Err("--deadline-ms, --timeout-s and --max-time must be positive".into());
     }
+    let seeds = args.seeds.range(args.episodes)?;
     let faults = match &args.faults {
         None => None,
         Some(_) if args.target != Target::Inproc => {
             return Err("--faults needs --target inproc: over a real transport a lost frame could only be told from a slow one by the wall clock".into());
         }
-        Some(spec) => Some(FaultSpec::parse(spec, args.seed)?),
+        Some(spec) => Some(FaultSpec::parse(spec, seeds.first)?),
     };
     let deadline = Duration::from_secs_f64(args.deadline_ms / 1000.0);
     let timeout = Duration::from_secs_f64(args.timeout_s);
     println!(
-        "hardware in the loop, target {}, {} mode, {} episodes per task (seeds {}..{}), lockstep, deadline {} ms",
+        "hardware in the loop, target {}, {} mode, {} episodes per task ({} seeds {}..{}), lockstep, deadline {} ms",
         args.target.name(),
         args.mode,
-        args.episodes,
-        args.seed,
-        args.seed + args.episodes,
+        seeds.count,
+        seeds.set,
+        seeds.first,
+        seeds.end(),
         args.deadline_ms
     );
     let mut rows = Vec::new();
@@ -462,12 +466,15 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
                 match &faults {
                     None => {
                         let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
-                        (run_task(args, task, fidelity, &mut lockstep, run_episode)?, lockstep.link().peer())
+                        (
+                            run_task(args, seeds, task, fidelity, &mut lockstep, run_episode)?,
+                            lockstep.link().peer(),
+                        )
                     }
                     Some(spec) => {
                         let link = FaultyLink::new(link, spec.clone())?;
                         let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
-                        let mut run = run_task(args, task, fidelity, &mut lockstep, |w, l, t| {
+                        let mut run = run_task(args, seeds, task, fidelity, &mut lockstep, |w, l, t| {
                             run_episode_faulted(w, l, t).map(|(o, s, _)| (o, s))
                         })?;
                         let link = lockstep.link();
@@ -485,7 +492,7 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
                     }
                 };
                 let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
-                let run = run_task(args, task, fidelity, &mut lockstep, run_episode)?;
+                let run = run_task(args, seeds, task, fidelity, &mut lockstep, run_episode)?;
                 let peer = lockstep.link().peer();
                 // Closing the link ends the server.
                 drop(lockstep);
@@ -521,7 +528,7 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
                     ));
                 }
                 let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
-                let run = run_task(args, task, fidelity, &mut lockstep, run_episode)?;
+                let run = run_task(args, seeds, task, fidelity, &mut lockstep, run_episode)?;
                 // Each episode's closing reset made the image print its run.
                 let runs: Vec<FirmwareRun> = (0..args.episodes)
                     .map_while(|_| qemu.next_line(Duration::from_secs(5), parse_run))
@@ -568,7 +575,7 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
         let drops: serde_json::Map<String, serde_json::Value> =
             DropReason::ALL.iter().map(|&r| (r.name().to_string(), f.received.dropped(r).into())).collect();
         let mut row = serde_json::json!({
-            "task": task.name(), "target": args.target.name(), "mode": args.mode, "episodes": args.episodes, "first_seed": args.seed,
+            "task": task.name(), "target": args.target.name(), "mode": args.mode, "episodes": args.episodes, "first_seed": seeds.first, "set": seeds.set.name(),
             "max_time_s": args.max_time, "bundle": path.display().to_string(), "peer": peer,
             "pick_up": [pct(run.picked[0]), pct(run.picked[1])], "placement": [pct(run.placed[0]), pct(run.placed[1])], "success": [pct(run.success[0]), pct(run.success[1])],
             "self_collisions_per_episode": run.self_collisions as f64 / n, "object_collisions_per_episode": run.object_collisions as f64 / n,

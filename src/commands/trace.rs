@@ -32,6 +32,7 @@ use super::policy::PolicyChoice;
 use marc_sim::world::World;
 
 use super::eval::shipped_bundle;
+use super::seeds::SeedArgs;
 use super::sim::{fidelity_of, task_of};
 
 /// `marc trace`.
@@ -40,9 +41,10 @@ pub struct TraceArgs {
     /// Task: bolt-pick-place, beam-plate, bolt-handover or box-transport.
     #[arg(long)]
     task: String,
-    /// Seed of the randomised start (`marc eval`'s first seed is 1000000).
-    #[arg(long, default_value_t = 1_000_000)]
-    seed: u64,
+    /// The randomised start's seed (--seed) and its set (--set; default: the set's first seed,
+    /// `marc eval`'s first).
+    #[command(flatten)]
+    seeds: SeedArgs,
     /// kinematic or dynamic.
     #[arg(long, default_value = "dynamic")]
     mode: String,
@@ -351,6 +353,8 @@ pub fn run(args: &TraceArgs) -> Result<(), String> {
     if !(args.max_time > 0.0 && args.max_time.is_finite()) {
         return Err(format!("--max-time must be a positive number of seconds, not {}", args.max_time));
     }
+    let seeds = args.seeds.range(1)?;
+    let seed = seeds.first;
     let path = args.bundle.clone().unwrap_or_else(|| shipped_bundle(task));
     let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let bytes = args.policy.bundle(bytes).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -360,7 +364,7 @@ pub fn run(args: &TraceArgs) -> Result<(), String> {
     }
     controller.set_filter_enabled(!args.no_filter);
     let mut env = TaskEnv::shipped(task, fidelity).map_err(|e| e.to_string())?;
-    env.reset(args.seed);
+    env.reset(seed);
     let (out, name): (Box<dyn Write>, String) = match &args.out {
         Some(p) => {
             let file = File::create(p).map_err(|e| format!("{}: {e}", p.display()))?;
@@ -374,7 +378,7 @@ pub fn run(args: &TraceArgs) -> Result<(), String> {
         env.world_mut(),
         &mut controller,
         args.max_time,
-        &mut args.policy.decider(args.seed),
+        &mut args.policy.decider(seed),
         |world, cycle| {
             if let Some(cycle) = cycle {
                 writer.write(&row(world, cycle));
@@ -388,7 +392,7 @@ pub fn run(args: &TraceArgs) -> Result<(), String> {
     let mut totals = ControllerStats::default();
     totals.merge(&stats);
     let summary = serde_json::json!({
-        "task": task.name(), "seed": args.seed, "mode": args.mode, "filter": !args.no_filter,
+        "task": task.name(), "seed": seed, "set": seeds.set.name(), "mode": args.mode, "filter": !args.no_filter,
         "bundle": path.display().to_string(), "cycles": stats.cycles, "time_s": outcome.time_s,
         "picked": outcome.picked, "placed": outcome.placed, "success": outcome.success,
         "complete": outcome.complete(), "self_collisions": outcome.self_collisions,
@@ -408,7 +412,7 @@ pub fn run(args: &TraceArgs) -> Result<(), String> {
         println!(
             "wrote {} cycles of {task}, seed {}, to {}: {}",
             writer.rows,
-            args.seed,
+            seed,
             p.display(),
             if outcome.complete() { "complete" } else { "not complete" }
         );
