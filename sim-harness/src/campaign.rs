@@ -232,14 +232,14 @@ impl ContributionMeter {
     /// box after it ([`marc_controller::Controller::box_closing`]).
     pub fn observe(&mut self, command: &CommandFrame, base_closing: bool) {
         let phases = [command.status.phase(0), command.status.phase(1)];
-        for a in 0..2 {
-            self.tally.arms[a].count(ArmDriver::of(phases[a], base_closing));
-            match (self.previous[a], phases[a]) {
+        for (a, &phase) in phases.iter().enumerate() {
+            self.tally.arms[a].count(ArmDriver::of(phase, base_closing));
+            match (self.previous[a], phase) {
                 (Some(Phase::Approach), Some(Phase::Grasp | Phase::Receive)) => self.grasp[a] = true,
                 (Some(Phase::Transport), Some(Phase::Place | Phase::HandOver)) => self.place[a] = true,
                 _ => {}
             }
-            self.previous[a] = phases[a];
+            self.previous[a] = phase;
         }
         if let Some(w) = &mut self.tally.wheels {
             let both_approach = phases.iter().all(|p| *p == Some(Phase::Approach));
@@ -854,9 +854,9 @@ mod tests {
             seed,
             command_hash: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15),
             cycles: 10 + seed % 7,
-            picked: [seed % 2 == 0, true],
-            placed: [seed % 3 == 0, false],
-            success: [false, seed % 5 == 0],
+            picked: [seed.is_multiple_of(2), true],
+            placed: [seed.is_multiple_of(3), false],
+            success: [false, seed.is_multiple_of(5)],
             self_collisions: seed % 2,
             object_collisions: 0,
             obstacle_collisions: 0,
