@@ -450,3 +450,47 @@ fn eval_runs_the_adversaries_in_place_of_the_networks() {
     assert!(!ok);
     assert!(err.contains("random-net"), "{err}");
 }
+
+/// `marc eval --scene`: a variant scene is what the episodes run in (the paper's shared bolt
+/// area draws other starts than the shipped lane), it is named in the header and the JSON, and
+/// a scene for another task, or for `--task all`, is refused.
+#[test]
+fn eval_runs_a_variant_scene_and_refuses_one_for_another_task() {
+    let variant =
+        marc_sim::scene::shipped_scene_dir().join("variants").join("bolt-pick-place-shared-area.toml");
+    let variant = variant.to_str().expect("utf-8 path");
+    let dir = std::env::temp_dir().join(format!("marc-cli-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let hash_of = |scene: Option<&str>, name: &str| {
+        let json = dir.join(name);
+        let mut args = vec![
+            "eval",
+            "--task",
+            "bolt-pick-place",
+            "--episodes",
+            "2",
+            "--mode",
+            "kinematic",
+            "--max-time",
+            "1",
+        ];
+        let json_arg = json.to_str().expect("utf-8 path").to_string();
+        args.extend(["--json", json_arg.as_str()]);
+        if let Some(s) = scene {
+            args.extend(["--scene", s]);
+        }
+        let (ok, out, err) = marc(&args);
+        assert!(ok, "{err}");
+        assert_eq!(out.contains("scene "), scene.is_some(), "{out}");
+        let rows: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("parse");
+        assert_eq!(rows[0]["scene"].as_str(), scene, "{rows}");
+        rows[0]["command_hash"].as_str().expect("hash").to_string()
+    };
+    assert_ne!(hash_of(None, "shipped.json"), hash_of(Some(variant), "variant.json"));
+    let (ok, _, err) = marc(&["eval", "--task", "beam-plate", "--episodes", "1", "--scene", variant]);
+    assert!(!ok && err.contains("is a scene for bolt-pick-place, not beam-plate"), "{err}");
+    let (ok, _, err) = marc(&["eval", "--task", "all", "--episodes", "1", "--scene", variant]);
+    assert!(!ok && err.contains("--scene is for one --task"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

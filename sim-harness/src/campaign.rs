@@ -486,6 +486,19 @@ pub struct RunIdentity {
     pub max_time_s: f64,
     /// How many shards the run is cut into.
     pub shards: u64,
+    /// The scene file when not the task's shipped scene (`marc eval --scene`); and its
+    /// contents' CRC-32 (hex), so that shards of one file edited between runs do not merge.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene: Option<SceneIdentity>,
+}
+
+/// A scene file other than the shipped one.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SceneIdentity {
+    /// The path as given.
+    pub path: String,
+    /// CRC-32 of its bytes, hex.
+    pub crc32: String,
 }
 
 impl RunIdentity {
@@ -509,6 +522,11 @@ impl RunIdentity {
         // print differently (and the JSON round trip keeps them: serde_json's float_roundtrip).
         check("max time", format!("{} s", self.max_time_s), format!("{} s", other.max_time_s));
         check("shard count", self.shards.to_string(), other.shards.to_string());
+        let scene = |s: &Option<SceneIdentity>| match s {
+            None => "shipped".to_string(),
+            Some(s) => format!("{} (CRC-32 {})", s.path, s.crc32),
+        };
+        check("scene", scene(&self.scene), scene(&other.scene));
         out
     }
 }

@@ -108,7 +108,10 @@ fn the_shared_bolt_area_and_the_box_at_any_yaw_are_drawn_as_the_scenes_say() {
     }
     // Both bolts on one half happens about a quarter of the time for each half; side by side
     // within 5 cm of y about a quarter of the time.
-    assert!(left_on_right_half > 300 && right_on_left_half > 300, "{left_on_right_half} {right_on_left_half}");
+    assert!(
+        left_on_right_half > 300 && right_on_left_half > 300,
+        "{left_on_right_half} {right_on_left_half}"
+    );
     assert!(close > 300, "{close}");
 }
 
@@ -219,7 +222,8 @@ fn malformed_scene_files_are_refused_with_the_place() {
     assert!(err.contains("half_turn_symmetric") && err.contains("targets"), "{err}");
     // An identical pair that is not identical, or does not share its area, or asks for more
     // separation than the area allows.
-    let good = std::fs::read_to_string(shipped_scene_dir().join("variants/bolt-pick-place-shared-area.toml")).unwrap();
+    let good = std::fs::read_to_string(shipped_scene_dir().join("variants/bolt-pick-place-shared-area.toml"))
+        .unwrap();
     assert!(SceneSpec::from_toml(&good, "p.toml").is_ok());
     let heavier = good.replacen("mass = 0.1", "mass = 0.2", 1);
     let err = SceneSpec::from_toml(&heavier, "p.toml").expect_err("different masses").to_string();
@@ -231,7 +235,8 @@ fn malformed_scene_files_are_refused_with_the_place() {
     let apart = good.replace("min_separation = 0.03", "min_separation = 0.5");
     let err = SceneSpec::from_toml(&apart, "p.toml").expect_err("too far apart").to_string();
     assert!(err.contains("identical_pair: min_separation"), "{err}");
-    let unknown = good.replace("objects = [\"left bolt\", \"right bolt\"]", "objects = [\"left bolt\", \"nut\"]");
+    let unknown =
+        good.replace("objects = [\"left bolt\", \"right bolt\"]", "objects = [\"left bolt\", \"nut\"]");
     let err = SceneSpec::from_toml(&unknown, "p.toml").expect_err("unknown object").to_string();
     assert!(err.contains("no object is called \"nut\""), "{err}");
 }

@@ -17,10 +17,11 @@ use marc_controller::bundle::crc32::crc32;
 use marc_controller::task::TaskId;
 use marc_sim::campaign::{
     Contribution, ContributionMeter, CycleTimes, EpisodeRecord, MergeError, NamedShard, RunIdentity,
-    SHARD_FORMAT, SHARD_VERSION, Shard, ShardFile, ShardTask, TaskTally,
+    SHARD_FORMAT, SHARD_VERSION, SceneIdentity, Shard, ShardFile, ShardTask, TaskTally,
 };
 use marc_sim::env::TaskEnv;
 use marc_sim::eval::run_episode_traced;
+use marc_sim::scene::SceneSpec;
 
 use super::policy::PolicyChoice;
 use super::seeds::SeedArgs;
@@ -51,6 +52,11 @@ pub struct EvalArgs {
     /// Turn the safety filter off (the ablation).
     #[arg(long)]
     no_filter: bool,
+    /// Scene file instead of the task's shipped scene (sim-harness/assets/scenes/TASK.toml),
+    /// for one --task: a variant such as the paper's shared bolt area,
+    /// sim-harness/assets/scenes/variants/bolt-pick-place-shared-area.toml.
+    #[arg(long)]
+    scene: Option<PathBuf>,
     /// Who decides the agents' actions: the bundle's networks or an adversary in their place.
     #[arg(long, value_enum, default_value_t = PolicyChoice::Shipped)]
     policy: PolicyChoice,
@@ -191,6 +197,9 @@ fn header(run: &RunIdentity, shard: Option<Shard>) -> String {
         run.first_seed,
         run.first_seed + run.episodes
     );
+    if let Some(scene) = &run.scene {
+        line += &format!(", scene {}", scene.path);
+    }
     if let Some(s) = shard {
         let n = s.episodes(run.episodes).count();
         line += &format!(", shard {s}: its {n} episodes k with k % {} == {}", s.count, s.index);
@@ -321,7 +330,7 @@ fn row_json(
     let c = &part.cycle_times;
     serde_json::json!({
         "task": task.name(), "mode": run.mode, "policy": run.policy, "filter": run.filter, "episodes": run.episodes, "first_seed": run.first_seed,
-        "set": run.set, "max_time_s": run.max_time_s,
+        "set": run.set, "max_time_s": run.max_time_s, "scene": run.scene.as_ref().map(|s| &s.path),
         "pick_up": [pct(t.picked[0]), pct(t.picked[1])], "placement": [pct(t.placed[0]), pct(t.placed[1])], "success": [pct(t.success[0]), pct(t.success[1])],
         "self_collisions_per_episode": t.self_collisions as f64 / n, "object_collisions_per_episode": t.object_collisions as f64 / n,
         "obstacle_collisions_per_episode": t.obstacle_collisions as f64 / n,
@@ -402,6 +411,22 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         return Err("--shard needs --json F: the shard file is what `marc eval merge` reads".into());
     }
     let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let scene = match &args.scene {
+        None => None,
+        Some(path) => {
+            let [task] = tasks.as_slice() else {
+                return Err("--scene is for one --task, not all".into());
+            };
+            let spec = SceneSpec::from_file(path).map_err(|e| e.to_string())?;
+            if spec.task != *task {
+                return Err(format!("{} is a scene for {}, not {task}", path.display(), spec.task));
+            }
+            let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let identity =
+                SceneIdentity { path: path.display().to_string(), crc32: format!("{:08x}", crc32(&bytes)) };
+            Some((spec, identity))
+        }
+    };
     // Every bundle first: the run's identity names them all, and a bad one fails at once.
     let mut bundles = Vec::new();
     for &task in &tasks {
@@ -422,6 +447,7 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
         episodes: seeds.count,
         max_time_s: args.max_time,
         shards: shard.count,
+        scene: scene.as_ref().map(|(_, identity)| identity.clone()),
     };
     println!("{}", header(&run, args.shard));
     println!("{TABLE3_HEAD}");
@@ -435,7 +461,11 @@ pub fn run(args: &EvalArgs) -> Result<(), String> {
             return Err(format!("{} is a bundle for {}, not {task}", path.display(), controller.task()));
         }
         controller.set_filter_enabled(!args.no_filter);
-        let mut env = TaskEnv::shipped(task, fidelity).map_err(|e| e.to_string())?;
+        let mut env = match &scene {
+            None => TaskEnv::shipped(task, fidelity),
+            Some((spec, _)) => TaskEnv::with_scene(spec.clone(), fidelity),
+        }
+        .map_err(|e| e.to_string())?;
         let started = Instant::now();
         let mut cycle_ns = Vec::new();
         let mut records = Vec::new();

@@ -132,10 +132,14 @@ impl TaskEnv {
 
     /// Loads the shipped robot and the task's shipped scene.
     pub fn shipped(task: TaskId, fidelity: Fidelity) -> Result<Self, crate::Error> {
+        TaskEnv::with_scene(crate::scene::load_shipped(task)?, fidelity)
+    }
+
+    /// The shipped robot in `scene` (a variant, say: `assets/scenes/variants/`).
+    pub fn with_scene(scene: crate::scene::SceneSpec, fidelity: Fidelity) -> Result<Self, crate::Error> {
         let robot = crate::robot::load_shipped()?;
         let geometry = Arc::new(RobotGeometry::from_description(&robot)?);
-        let scene = Arc::new(crate::scene::load_shipped(task)?);
-        TaskEnv::new(World::new(scene, geometry, fidelity))
+        TaskEnv::new(World::new(Arc::new(scene), geometry, fidelity))
     }
 
     /// Puts the controller's safety filter between the actions and the world (every 10 ms

@@ -7,8 +7,8 @@ use marc_ik::ARM_DOF;
 use serde::Deserialize;
 
 use super::{
-    FixedBody, IdenticalPair, ObjectSpec, RobotStart, SceneError, SceneSpec, TargetAnchor, TargetSpec, parse_role,
-    pose_xyz_yaw,
+    FixedBody, IdenticalPair, ObjectSpec, RobotStart, SceneError, SceneSpec, TargetAnchor, TargetSpec,
+    parse_role, pose_xyz_yaw,
 };
 use crate::robot::Geometry;
 
@@ -311,17 +311,29 @@ impl RawScene {
                 }
                 let (oa, ob) = (&objects[a], &objects[b]);
                 if oa.parts != ob.parts || oa.mass_kg != ob.mass_kg {
-                    return Err(err("objects", format!("{:?} and {:?} differ in parts or mass", oa.name, ob.name)));
-                }
-                if oa.area_center != ob.area_center || oa.area_size != ob.area_size || oa.yaw_range != ob.yaw_range {
                     return Err(err(
                         "objects",
-                        format!("{:?} and {:?} must share one area (area_center, area_size, yaw_range)", oa.name, ob.name),
+                        format!("{:?} and {:?} differ in parts or mass", oa.name, ob.name),
+                    ));
+                }
+                if oa.area_center != ob.area_center
+                    || oa.area_size != ob.area_size
+                    || oa.yaw_range != ob.yaw_range
+                {
+                    return Err(err(
+                        "objects",
+                        format!(
+                            "{:?} and {:?} must share one area (area_center, area_size, yaw_range)",
+                            oa.name, ob.name
+                        ),
                     ));
                 }
                 // Two draws this close must be rare, or the redraws would bias the area.
                 let [sx, sy] = oa.area_size;
-                if !pair.min_separation.is_finite() || pair.min_separation < 0.0 || pair.min_separation > 0.25 * sx.min(sy) {
+                if !pair.min_separation.is_finite()
+                    || pair.min_separation < 0.0
+                    || pair.min_separation > 0.25 * sx.min(sy)
+                {
                     return Err(err(
                         "min_separation",
                         format!(
