@@ -899,6 +899,7 @@ mod tests {
             episodes: 7,
             max_time_s: 10.0,
             shards,
+            scene: None,
         }
     }
 
@@ -957,6 +958,14 @@ mod tests {
         let e = merge(&[shard(0, 2), other]);
         assert!(
             matches!(&e, Err(MergeError::OtherRun { differences, .. }) if differences == &["mode kinematic vs dynamic"]),
+            "{e:?}"
+        );
+        let mut scene = shard(1, 2);
+        scene.file.run.scene = Some(SceneIdentity { path: "variant.toml".into(), crc32: "00c0ffee".into() });
+        let e = merge(&[shard(0, 2), scene]);
+        assert!(
+            matches!(&e, Err(MergeError::OtherRun { differences, .. })
+                if differences == &["scene shipped vs variant.toml (CRC-32 00c0ffee)"]),
             "{e:?}"
         );
         let mut crc = shard(1, 2);
