@@ -13,6 +13,7 @@
 //! fixed bound.
 
 use crate::bundle::{Bundle, BundleError, BundlePayload, PhaseParams};
+use crate::clock::{NoClock, Stage, StageClock};
 use crate::cycle::CycleView;
 use crate::frames::{CommandFrame, Faults, SensorFrame};
 use crate::gate::FrameGate;
@@ -194,19 +195,30 @@ impl<'a> Controller<'a> {
 
     /// One control cycle.
     pub fn step(&mut self, frame: &SensorFrame) -> CommandFrame {
-        let checked = match self.gate.check(frame, self.filter.arms(), self.dt) {
+        self.step_clocked(frame, &mut NoClock)
+    }
+
+    /// [`step`](Self::step), telling `clock` the end of each stage ([`crate::clock`]): the same
+    /// command bits whatever the clock.
+    #[inline]
+    pub fn step_clocked(&mut self, frame: &SensorFrame, clock: &mut impl StageClock) -> CommandFrame {
+        let gated = self.gate.check(frame, self.filter.arms(), self.dt);
+        clock.lap(Stage::Gate);
+        let checked = match gated {
             Ok(checked) => checked,
             Err(faults) => {
                 self.last_base = [0.0; 3];
                 let accepted_before = self.cycle > 0;
                 self.last_command =
                     command::hold(frame, &self.last_command, accepted_before, &self.arms, faults);
+                clock.lap(Stage::Command);
                 return self.last_command;
             }
         };
         let mut faults = Faults::NONE;
         let policy_step = self.decides_next();
         let view = CycleView::new(checked, self.filter.arms(), self.spec);
+        clock.lap(Stage::View);
         let motion = MotionLimits {
             arms: self.filter.arms(),
             ik_speed_m_s: self.phase_params.ik_speed_m_s,
@@ -216,18 +228,23 @@ impl<'a> Controller<'a> {
         let cx = Context { view: &view, motion, params: &self.phase_params, spec: self.spec };
         let task = self.task_state.hooks_mut();
         let may_start = task.before_phases(&cx, &mut self.arms, &mut faults);
+        clock.lap(Stage::Hooks);
         phases::advance(&cx, task, &mut self.arms, may_start);
+        clock.lap(Stage::Phases);
         if policy_step {
             self.policies.decide(&view, &mut self.arms, &mut self.actions, &mut self.wheels, &mut faults);
+            clock.lap(Stage::Policies);
         }
         if self.policies.has_wheels() {
             task.drive_base(&cx, &self.arms, &mut self.wheels);
+            clock.lap(Stage::Base);
         }
         let qdot_ref = propose::propose(&cx, task, &mut self.arms, self.decimation, &mut faults);
         let tolerance = self.phase_params.place_tolerance_m;
         for (side, arm) in Side::ALL.into_iter().zip(self.arms.iter_mut()) {
             arm.update_gripper(&side.of(&view.tips).translation.vector, side.of(&frame.arm_qdot), tolerance);
         }
+        clock.lap(Stage::Lines);
         let proposal = Proposal {
             qdot_ref,
             qdot_prev: self.last_command.arm_qdot,
@@ -242,11 +259,13 @@ impl<'a> Controller<'a> {
             &self.arms,
             &self.held,
             &proposal,
+            clock,
         );
         self.last_base = safe.out.base;
         let command = command::command(frame, &self.arms, &safe, policy_step, faults, self.dt);
         self.cycle = self.cycle.wrapping_add(1);
         self.last_command = command;
+        clock.lap(Stage::Command);
         command
     }
 }

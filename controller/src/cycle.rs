@@ -6,7 +6,7 @@ use crate::gate::CheckedFrame;
 use crate::phase::Side;
 use crate::task::spec::TaskSpec;
 use marc_ik::pose::Pose;
-use marc_ik::{ArmModel, ToolFrame};
+use marc_ik::{ArmModel, LinkFrames, ToolFrame};
 
 /// One cycle's checked frame with its derived facts (base frame, m).
 #[derive(Clone, Copy, Debug)]
@@ -21,6 +21,9 @@ pub struct CycleView<'f> {
     pub objects: [[f32; 3]; 2],
     /// Each arm's target ([`crate::task::spec::ArmSpec::target_slot`]).
     pub targets: [[f32; 3]; 2],
+    /// Each arm's link frames at the frame's joint angles (the safety filter's assembly uses
+    /// them too: forward kinematics once per cycle).
+    pub links: [LinkFrames<f32>; 2],
 }
 
 impl<'f> CycleView<'f> {
@@ -38,7 +41,7 @@ impl<'f> CycleView<'f> {
         });
         let targets =
             Side::ALL.map(|side| f.targets.get(spec.arm(side).target_slot).copied().unwrap_or([0.0; 3]));
-        CycleView { frame, tips, palms, objects, targets }
+        CycleView { frame, tips, palms, objects, targets, links: fk }
     }
 
     /// Arm `side`'s fingertip centre, m.

@@ -16,6 +16,7 @@
 //!   grasp and place lines.
 //!
 //! What the cycle is built on:
+//! - [`clock`]: stage accounting of a cycle with the caller's clock ([`Controller::step_clocked`]);
 //! - [`frames`]: the sensor and command frames, fault bits, wire sizes;
 //! - [`wire`]: those frames on a byte stream (hardware in the loop): header, CRC-32, COBS
 //!   framing, a byte-at-a-time decoder that resynchronises and counts its drops;
@@ -24,6 +25,7 @@
 //! - [`safety`]: the QP safety filter: proximity geometry, the collision model, the
 //!   Goldfarb-Idnani solver and [`safety::SafetyFilter`];
 //! - [`base`]: the wheeled base: wheel command ⇄ base twist for the safety filter;
+//! - [`replay`]: a compact recording of sensor frames (harness episodes replayed on the target);
 //! - [`selftest`]: the scripted stream behind the golden determinism hash (host and firmware);
 //! - [`RobotArms`]: the shipped arms, built from the `const` specs of [`marc_ik`].
 #![no_std]
@@ -36,6 +38,7 @@
 
 pub mod base;
 pub mod bundle;
+pub mod clock;
 pub mod controller;
 pub mod cycle;
 pub mod frames;
@@ -43,6 +46,7 @@ pub mod gate;
 pub mod motion;
 pub mod phase;
 pub mod policy;
+pub mod replay;
 pub mod safety;
 pub mod selftest;
 pub mod stages;

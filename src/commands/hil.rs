@@ -103,6 +103,64 @@ pub struct HilArgs {
     /// Write the rows as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// inproc: record every sensor frame the plant sent, with the episodes' boundaries, into
+    /// this file (`marc_controller::replay`'s compact format; the firmware's cycle-budget image
+    /// replays it: controller/firmware/README.md).
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+}
+
+/// A link that records what the plant sends (`--record`): each frame decoded on the way
+/// (the wire codec), a reset frame as an episode start, a sensor frame as itself.
+struct Recording<L> {
+    inner: L,
+    decoder: marc_controller::wire::Decoder,
+    encoder: marc_controller::replay::Encoder,
+    bytes: Vec<u8>,
+    frames: u64,
+}
+
+impl<L: Link> Recording<L> {
+    fn new(inner: L) -> Self {
+        Recording {
+            inner,
+            decoder: marc_controller::wire::Decoder::new(),
+            encoder: marc_controller::replay::Encoder::new(),
+            bytes: Vec::new(),
+            frames: 0,
+        }
+    }
+}
+
+impl<L: Link> Link for Recording<L> {
+    fn send(&mut self, bytes: &[u8]) -> Result<(), marc_sim::hil::HilError> {
+        let (encoder, out, frames) = (&mut self.encoder, &mut self.bytes, &mut self.frames);
+        let mut item = [0u8; marc_controller::replay::MAX_ITEM_LEN];
+        self.decoder.push_bytes(bytes, |result| {
+            let n = match result.map(|f| f.message) {
+                Ok(marc_controller::wire::Message::Reset) => encoder.reset(&mut item),
+                Ok(marc_controller::wire::Message::Sensor(frame)) => {
+                    *frames += 1;
+                    encoder.frame(&frame, &mut item)
+                }
+                _ => 0,
+            };
+            out.extend_from_slice(&item[..n]);
+        });
+        self.inner.send(bytes)
+    }
+
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> Result<usize, marc_sim::hil::HilError> {
+        self.inner.recv(buf, timeout)
+    }
+
+    fn peer(&self) -> String {
+        self.inner.peer()
+    }
+
+    fn answers_at_once(&self) -> bool {
+        self.inner.answers_at_once()
+    }
 }
 
 /// `marc hil-serve`.
@@ -435,6 +493,9 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
         }
         Some(spec) => Some(FaultSpec::parse(spec, args.seed)?),
     };
+    if args.record.is_some() && (args.target != Target::Inproc || faults.is_some()) {
+        return Err("--record needs --target inproc without --faults".into());
+    }
     let deadline = Duration::from_secs_f64(args.deadline_ms / 1000.0);
     let timeout = Duration::from_secs_f64(args.timeout_s);
     println!(
@@ -460,6 +521,29 @@ pub fn run(args: &HilArgs) -> Result<(), String> {
                     Controller::from_bytes(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
                 let link = InProcess::new(controller);
                 match &faults {
+                    None if args.record.is_some() => {
+                        let link = Recording::new(link);
+                        let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
+                        let run = run_task(args, task, fidelity, &mut lockstep, run_episode)?;
+                        let rec = lockstep.link();
+                        if let Some(path) = &args.record {
+                            // One file per task: `--task all` adds the task's name.
+                            let path = if args.task == "all" {
+                                path.with_extension(format!("{}.frames", task.name()))
+                            } else {
+                                path.clone()
+                            };
+                            std::fs::write(&path, &rec.bytes)
+                                .map_err(|e| format!("writing {}: {e}", path.display()))?;
+                            println!(
+                                "recorded {} sensor frames ({} B) in {}",
+                                rec.frames,
+                                rec.bytes.len(),
+                                path.display()
+                            );
+                        }
+                        (run, rec.peer())
+                    }
                     None => {
                         let mut lockstep = Lockstep::new(link).with_deadline(deadline).with_timeout(timeout);
                         (run_task(args, task, fidelity, &mut lockstep, run_episode)?, lockstep.link().peer())

@@ -23,6 +23,7 @@
 //! Anything but [`FilterOutcome::Solved`] returns the fallback: brake towards zero velocity (at
 //! the acceleration limit when one is configured, else at once), with the reason.
 
+use crate::clock::{NoClock, Stage, StageClock};
 use nalgebra::Vector3;
 
 use marc_ik::real;
@@ -429,8 +430,25 @@ impl<T: Real> SafetyFilter<T> {
 
     /// One cycle: the safe motion nearest to the proposal, or the fallback.
     pub fn filter(&mut self, input: &FilterInput<'_, T>) -> FilterOutput<T> {
+        self.filter_clocked(input, None, &mut NoClock)
+    }
+
+    /// [`filter`](Self::filter), with the arms' link frames at `input.q` where the caller has
+    /// them already (`frames`: each arm's [`ArmModel::frames`] of its `input.q`, with this
+    /// filter's [`arms`](Self::arms); `None`: computed here), telling `clock` the end of the
+    /// assembly ([`Stage::Assembly`]) and of the QP ([`Stage::Qp`]). The same output bits
+    /// either way.
+    #[inline]
+    pub fn filter_clocked(
+        &mut self,
+        input: &FilterInput<'_, T>,
+        frames: Option<&[LinkFrames<T>; ARMS]>,
+        clock: &mut impl StageClock,
+    ) -> FilterOutput<T> {
         let mut report = FilterReport::untouched();
-        let assembled = match self.build_problem(input) {
+        let built = self.build_problem_with(input, frames);
+        clock.lap(Stage::Assembly);
+        let assembled = match built {
             Ok(a) => a,
             Err(outcome) => {
                 report.outcome = outcome;
@@ -464,6 +482,7 @@ impl<T: Real> SafetyFilter<T> {
             }
         }
         let sol = self.solver.solve(&self.problem, warm.get(..warm_len).unwrap_or(&[]));
+        clock.lap(Stage::Qp);
         report.iterations = sol.iterations;
         report.outcome = match sol.status {
             QpStatus::Solved => FilterOutcome::Solved,
@@ -554,6 +573,16 @@ impl<T: Real> SafetyFilter<T> {
     /// enough to matter (less the allowed contacts), and their barrier rows. `Err` for
     /// non-finite input.
     pub fn build_problem(&mut self, input: &FilterInput<'_, T>) -> Result<Assembly<T>, FilterOutcome> {
+        self.build_problem_with(input, None)
+    }
+
+    /// [`build_problem`](Self::build_problem) with the link frames the caller computed (see
+    /// [`filter_clocked`](Self::filter_clocked)).
+    fn build_problem_with(
+        &mut self,
+        input: &FilterInput<'_, T>,
+        frames: Option<&[LinkFrames<T>; ARMS]>,
+    ) -> Result<Assembly<T>, FilterOutcome> {
         if !input_is_finite(input) {
             return Err(FilterOutcome::NonFiniteInput);
         }
@@ -562,11 +591,18 @@ impl<T: Real> SafetyFilter<T> {
         self.problem.clear(n);
         self.set_bounds(input);
         // Geometry.
-        let [left_model, right_model] = &self.arms;
-        let [left_q, right_q] = &input.q;
-        let frames = [left_model.frames(left_q), right_model.frames(right_q)];
-        let (truncated, smallest) = self.collect_pairs(input, &frames);
-        self.push_barrier_rows(&frames, n, with_base)?;
+        let computed;
+        let frames = match frames {
+            Some(f) => f,
+            None => {
+                let [left_model, right_model] = &self.arms;
+                let [left_q, right_q] = &input.q;
+                computed = [left_model.frames(left_q), right_model.frames(right_q)];
+                &computed
+            }
+        };
+        let (truncated, smallest) = self.collect_pairs(input, frames);
+        self.push_barrier_rows(frames, n, with_base)?;
         Ok(Assembly { truncated, smallest_distance: smallest })
     }
 

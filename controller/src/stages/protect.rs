@@ -6,6 +6,7 @@
 use nalgebra::Vector3;
 
 use crate::base::{SHIPPED_WHEELS, twist_of, wheels_for};
+use crate::clock::StageClock;
 use crate::cycle::CycleView;
 use crate::frames::{FRAME_OBSTACLES, ObstacleBox};
 use crate::motion::grasp::PRIORITY_ARM_WEIGHT;
@@ -55,6 +56,7 @@ pub fn protect(
     arms: &[ArmState; 2],
     held: &[Option<Capsule<f32>>; 2],
     proposal: &Proposal,
+    clock: &mut impl StageClock,
 ) -> Protected {
     let frame = view.frame.get();
     let mut obstacles = [Obstacle {
@@ -88,7 +90,8 @@ pub fn protect(
         }),
     };
     let out = if enabled {
-        filter.filter(&input)
+        // The cycle view's link frames are the filter's own at `frame.arm_q` (same models).
+        filter.filter_clocked(&input, Some(&view.links), clock)
     } else {
         FilterOutput {
             qdot: input.qdot_ref,
