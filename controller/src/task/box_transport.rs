@@ -85,12 +85,22 @@ pub struct State {
     closing: bool,
     /// Cycles the base has closed in for.
     closing_cycles: u32,
+    /// This cycle's [`pregrasp`] of each arm in Approach near its handle, as `before_phases`
+    /// found it: the arm entering Grasp in the same cycle starts from it instead of solving the
+    /// same three IK problems again (a pure function of the same cycle view: the same lines).
+    /// Cleared at the start of every cycle's `before_phases`.
+    pregrasp_now: [Option<(IkLine, IkLine)>; 2],
 }
 
 impl State {
     /// At the start of an episode.
-    pub const START: State =
-        State { grasp: [GraspStage::Line; 2], pregrasp_q: [None; 2], closing: false, closing_cycles: 0 };
+    pub const START: State = State {
+        grasp: [GraspStage::Line; 2],
+        pregrasp_q: [None; 2],
+        closing: false,
+        closing_cycles: 0,
+        pregrasp_now: [None; 2],
+    };
 }
 
 impl TaskHooks for State {
@@ -109,15 +119,25 @@ impl TaskHooks for State {
         // purpose.
         let mut near = [false; 2];
         let mut may_start = [false; 2];
+        self.pregrasp_now = [None; 2];
         for side in Side::ALL {
             if side.of(arms).phase != Phase::Approach {
                 continue;
             }
             let object = *side.of(&view.objects);
-            let close = distance(&view.tip(side), &object) < cx.params.handover_distance_m || self.closing;
-            *side.of_mut(&mut near) = close;
-            *side.of_mut(&mut may_start) =
-                close && pregrasp(cx, side, side.of(&view.tips), object, side.of(q)).is_some();
+            *side.of_mut(&mut near) =
+                distance(&view.tip(side), &object) < cx.params.handover_distance_m || self.closing;
+        }
+        // Only both arms' starts together count (`both` below): an arm's pre-grasp is solved
+        // only while every arm is near and the arms before it found theirs (each is three IK
+        // solves, and the answer cannot change `both` otherwise).
+        for side in Side::ALL {
+            if !near.iter().all(|&n| n) || !may_start.iter().take(side.index()).all(|&m| m) {
+                break;
+            }
+            let found = pregrasp(cx, side, side.of(&view.tips), *side.of(&view.objects), side.of(q));
+            *side.of_mut(&mut may_start) = found.is_some();
+            *side.of_mut(&mut self.pregrasp_now) = found;
         }
         // Both arms start their grasps together (training grants the lift when both fingertips
         // are near their handles at once; the base stops as soon as one arm leaves Approach).
@@ -201,10 +221,11 @@ impl TaskHooks for State {
     ) -> Option<IkLine> {
         let view = cx.view;
         let grasp = match next {
-            Phase::Grasp => {
+            // Found by this cycle's `before_phases` (the arm was in Approach, near), or solved.
+            Phase::Grasp => side.of_mut(&mut self.pregrasp_now).take().or_else(|| {
                 let q = side.of(&view.frame.get().arm_q);
                 pregrasp(cx, side, side.of(&view.tips), *side.of(&view.objects), q)
-            }
+            }),
             _ => None,
         };
         *side.of_mut(&mut self.pregrasp_q) = grasp.and_then(|(_, over)| over.joints.map(|(_, q_pre)| q_pre));
