@@ -10,8 +10,10 @@ use std::hint::black_box;
 
 use criterion::Criterion;
 use marc_controller::bundle::{Bundle, bundle_len, write_bundle};
+use marc_controller::clock::{STAGES, Stage, StageTimes};
 use marc_controller::frames::SensorFrame;
 use marc_controller::policy::{Mlp, MlpScratch, Normalizer};
+use marc_controller::replay::{Decoder, Item};
 use marc_controller::safety::{FilterConfig, FilterInput, Obstacle, SHIPPED_COLLISION_MODEL, SafetyFilter};
 use marc_controller::selftest;
 use marc_controller::task::observation::{ObservationInputs, build_observation};
@@ -23,6 +25,116 @@ mod support;
 use support::{Rng, median_table};
 
 const TWO_ARM: &[u8] = include_bytes!("../controller/tests/data/golden-bolt-pick-place.bundle");
+
+/// The cycle-budget replays (controller/firmware/README.md, "Cycle budget"): each task's shipped
+/// bundle and its recorded episodes.
+const REPLAYS: [(&str, &[u8], &[u8]); 4] = [
+    (
+        "bolt-pick-place",
+        include_bytes!("../policy-export/bundles/bolt-pick-place.bundle"),
+        include_bytes!("../controller/firmware/streams/bolt-pick-place.frames"),
+    ),
+    (
+        "beam-plate",
+        include_bytes!("../policy-export/bundles/beam-plate.bundle"),
+        include_bytes!("../controller/firmware/streams/beam-plate.frames"),
+    ),
+    (
+        "bolt-handover",
+        include_bytes!("../policy-export/bundles/bolt-handover.bundle"),
+        include_bytes!("../controller/firmware/streams/bolt-handover.frames"),
+    ),
+    (
+        "box-transport",
+        include_bytes!("../policy-export/bundles/box-transport.bundle"),
+        include_bytes!("../controller/firmware/streams/box-transport.frames"),
+    ),
+];
+
+/// Replays a recording through `c`, calling `each(k, controller before the step, frame)`.
+fn replay<'a>(
+    c: &mut Controller<'a>,
+    frames: &[u8],
+    mut each: impl FnMut(usize, &mut Controller<'a>, &SensorFrame),
+) {
+    let mut k = 0;
+    for item in Decoder::new(frames) {
+        match item {
+            Item::Reset => c.reset(),
+            Item::Frame(f) => {
+                each(k, c, &f);
+                k += 1;
+            }
+        }
+    }
+}
+
+/// Per-stage host time of each task's replay (ns, `Instant` as the stage clock): the stage
+/// accounting without QEMU (`MARC_STAGES=1 cargo bench --bench control_cycle`). Each cycle is
+/// the fastest of `runs` replays (the machine is shared); the slowest such cycle is returned
+/// per task, with the controller state before it, for the worst-state benchmark.
+fn host_stages(runs: usize, print: bool) -> Vec<(&'static str, Controller<'static>, SensorFrame)> {
+    let t0 = std::time::Instant::now();
+    let now = move || t0.elapsed().as_nanos() as u32;
+    let mut worst_states = Vec::new();
+    for (task, bundle, frames) in REPLAYS {
+        let mut best: Vec<[u32; STAGES]> = Vec::new();
+        for _ in 0..runs {
+            let mut c = Controller::from_bytes(bundle).expect("bundle");
+            let mut clock = StageTimes::start(now);
+            replay(&mut c, frames, |k, c, f| {
+                clock.restart();
+                black_box(c.step_clocked(f, &mut clock));
+                if best.len() <= k {
+                    best.push(clock.ticks);
+                } else if clock.total() < best[k].iter().sum::<u32>() {
+                    best[k] = clock.ticks;
+                }
+            });
+        }
+        let totals: Vec<u32> = best.iter().map(|s| s.iter().sum()).collect();
+        let worst = (0..totals.len()).max_by_key(|&k| totals[k]).unwrap_or(0);
+        if print {
+            let mut sorted = totals.clone();
+            sorted.sort_unstable();
+            let n = sorted.len().max(1);
+            let mean = totals.iter().map(|&t| t as u64).sum::<u64>() / n as u64;
+            println!(
+                "{task}: {} cycles, host ns per cycle mean {mean}, p99 {}, worst {} (cycle {worst})",
+                totals.len(),
+                sorted[(99 * n).div_ceil(100).clamp(1, n) - 1],
+                totals[worst]
+            );
+            let stages: Vec<String> =
+                Stage::ALL.iter().map(|s| format!("{} {}", s.name(), best[worst][s.index()])).collect();
+            println!("  worst cycle: {}", stages.join(", "));
+            let means: Vec<String> = Stage::ALL
+                .iter()
+                .map(|s| {
+                    format!(
+                        "{} {}",
+                        s.name(),
+                        best.iter().map(|c| c[s.index()] as u64).sum::<u64>() / n as u64
+                    )
+                })
+                .collect();
+            println!("  stage mean: {}", means.join(", "));
+        }
+        // The state before the worst cycle.
+        let mut c = Controller::from_bytes(bundle).expect("bundle");
+        let mut state = None;
+        replay(&mut c, frames, |k, c, f| {
+            if k == worst {
+                state = Some((c.clone(), *f));
+            }
+            c.step(f);
+        });
+        if let Some((c, f)) = state {
+            worst_states.push((task, c, f));
+        }
+    }
+    worst_states
+}
 const BOX: &[u8] = include_bytes!("../controller/tests/data/golden-box-transport.bundle");
 
 /// The same bundle with the policies running every cycle (action scales shrunk with the
@@ -128,6 +240,10 @@ fn main() {
         tip.translation.vector + nalgebra::Vector3::new(0.0, 0.0, -0.001),
     );
 
+    if std::env::var_os("MARC_STAGES").is_some() {
+        host_stages(5, true);
+        return;
+    }
     if let Ok(spec) = std::env::var("MARC_COUNT") {
         // `part:cycles`: run one part `cycles` times and exit (for callgrind).
         let (part, n) = spec.split_once(':').unwrap_or((spec.as_str(), "0"));
@@ -145,6 +261,17 @@ fn main() {
                     black_box(s.step());
                 }
             }
+            p if p.starts_with("replay-") => {
+                // The whole recording of one task, `n` times (per cycle: divide by its cycles).
+                let (_, bundle, frames) =
+                    REPLAYS.iter().find(|(t, _, _)| Some(*t) == p.strip_prefix("replay-")).expect("task");
+                let mut c = Controller::from_bytes(bundle).expect("bundle");
+                for _ in 0..n {
+                    replay(&mut c, frames, |_, c, f| {
+                        black_box(c.step(f));
+                    });
+                }
+            }
             "policy" => {
                 let mut scratch = MlpScratch::new();
                 let x = norm.apply(&build_observation(AgentRole::LeftArm, &inputs)).expect("finite");
@@ -152,7 +279,9 @@ fn main() {
                     black_box(net.forward(black_box(&x), &mut scratch));
                 }
             }
-            _ => eprintln!("MARC_COUNT parts: two-arm, box, two-arm-decision, box-decision, policy"),
+            _ => eprintln!(
+                "MARC_COUNT parts: two-arm, box, two-arm-decision, box-decision, policy, replay-<task>"
+            ),
         }
         return;
     }
@@ -167,6 +296,16 @@ fn main() {
     ] {
         let mut s = Stream::new(bytes, &left);
         g.bench_function(name, |b| b.iter(|| black_box(s.step())));
+    }
+    // The slowest recorded cycle of each task (host time), from the controller state before it.
+    for (task, state, frame) in host_stages(3, false) {
+        g.bench_function(format!("worst_{task}"), |b| {
+            b.iter_batched_ref(
+                || state.clone(),
+                |c| black_box(c.step(black_box(&frame))),
+                criterion::BatchSize::SmallInput,
+            )
+        });
     }
     g.bench_function("observation_and_normalisation", |b| {
         b.iter(|| black_box(norm.apply(&build_observation(AgentRole::LeftArm, black_box(&inputs)))))
@@ -210,6 +349,10 @@ fn main() {
             ("box_decision", "whole cycle, box task, decision cycle (3 policies run)"),
             ("two_arm_mean", "whole cycle, two-arm task, decimation 10 (median over the stream)"),
             ("box_mean", "whole cycle, box task, decimation 10 (median over the stream)"),
+            ("worst_bolt-pick-place", "task 1's slowest recorded cycle (cycle-budget replay)"),
+            ("worst_beam-plate", "task 2's slowest recorded cycle"),
+            ("worst_bolt-handover", "task 3's slowest recorded cycle"),
+            ("worst_box-transport", "task 4's slowest recorded cycle"),
             ("observation_and_normalisation", "one observation, built and normalised"),
             ("policy_forward_64x64", "one policy forward pass, 64 → 64 → 64 → 7"),
             ("ik_phase_step", "one IK-phase step (pose on the line + solve_nearest), f32"),
