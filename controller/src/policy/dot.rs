@@ -56,12 +56,23 @@ impl Partial {
 pub(crate) fn partial<W: Weight>(w: &[W], x: &[f32]) -> Partial {
     let (w_lanes, w_tail) = w.as_chunks::<LANES>();
     let (x_lanes, x_tail) = x.as_chunks::<LANES>();
-    let mut lanes = [0.0f32; LANES];
+    // Eight named accumulators, not an array the loop indexes: at opt-level "s" the array stayed
+    // on the stack (a load and a store per product, about 11 Thumb-2 instructions a product);
+    // named, they live in FPU registers. The same products and sums in the same order.
+    let [mut s0, mut s1, mut s2, mut s3, mut s4, mut s5, mut s6, mut s7] = [0.0f32; LANES];
     for (wc, xc) in w_lanes.iter().zip(x_lanes) {
-        for ((acc, wv), xv) in lanes.iter_mut().zip(wc).zip(xc) {
-            *acc += wv.value() * *xv;
-        }
+        let [w0, w1, w2, w3, w4, w5, w6, w7] = *wc;
+        let [x0, x1, x2, x3, x4, x5, x6, x7] = *xc;
+        s0 += w0.value() * x0;
+        s1 += w1.value() * x1;
+        s2 += w2.value() * x2;
+        s3 += w3.value() * x3;
+        s4 += w4.value() * x4;
+        s5 += w5.value() * x5;
+        s6 += w6.value() * x6;
+        s7 += w7.value() * x7;
     }
+    let lanes = [s0, s1, s2, s3, s4, s5, s6, s7];
     let mut tail = 0.0f32;
     for (wv, xv) in w_tail.iter().zip(x_tail) {
         tail += wv.value() * *xv;
