@@ -92,6 +92,9 @@ impl TaskId {
 /// Each task's own state in the controller: the dispatch from the cycle to the task's module
 /// (smoltcp's `enum Socket`): [`TaskState::hooks_mut`] and [`TaskState::hooks`] are the
 /// `match` over it.
+// One per controller, in place, never moved by the cycle (and no heap to box into): task 4's
+// per-cycle pre-grasp lines make its variant the large one.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug)]
 pub enum TaskState {
     /// Task 1.

@@ -11,12 +11,66 @@
 #[allow(dead_code)]
 mod golden;
 
+#[path = "../../src/budget.rs"]
+#[allow(dead_code)]
+mod budget;
+
 use marc_controller::Controller;
 use marc_controller::safety::SafetyFilter;
 use marc_ik::ArmModel;
 use std::process::ExitCode;
 
+/// The cycle-budget recordings (`../streams/`) with the shipped bundles.
+const REPLAYS: [(&str, &[u8], &[u8]); 4] = [
+    (
+        "bolt-pick-place",
+        include_bytes!("../../../../policy-export/bundles/bolt-pick-place.bundle"),
+        include_bytes!("../../streams/bolt-pick-place.frames"),
+    ),
+    (
+        "beam-plate",
+        include_bytes!("../../../../policy-export/bundles/beam-plate.bundle"),
+        include_bytes!("../../streams/beam-plate.frames"),
+    ),
+    (
+        "bolt-handover",
+        include_bytes!("../../../../policy-export/bundles/bolt-handover.bundle"),
+        include_bytes!("../../streams/bolt-handover.frames"),
+    ),
+    (
+        "box-transport",
+        include_bytes!("../../../../policy-export/bundles/box-transport.bundle"),
+        include_bytes!("../../streams/box-transport.frames"),
+    ),
+];
+
+/// The cycle-budget replays on the host: each task's command hash, to compare with the one the
+/// `cycle_budget` image prints under QEMU (the same bits on both targets). With
+/// `MARC_REPLAY=TASK` only that task, and nothing else: a run to count under callgrind
+/// (`valgrind --tool=callgrind`), the per-function split of the target's stages without QEMU.
+fn replays(only: Option<&str>) -> bool {
+    let mut totals = Box::new([0u32; budget::MAX_CYCLES]);
+    let mut ok = true;
+    for (task, bundle, frames) in REPLAYS.iter().filter(|(t, _, _)| only.is_none_or(|o| o == *t)) {
+        let case = budget::Case { task, bundle, frames, budget: u32::MAX };
+        match budget::replay(&case, || 0, &mut totals) {
+            Ok(r) => println!(
+                "replay {task}: {} episodes, {} cycles, command hash {:016x}",
+                r.episodes, r.cycles, r.hash
+            ),
+            Err(e) => {
+                eprintln!("replay {task}: the bundle does not boot: {e}");
+                ok = false;
+            }
+        }
+    }
+    ok
+}
+
 fn main() -> ExitCode {
+    if let Ok(task) = std::env::var("MARC_REPLAY") {
+        return if replays(Some(&task)) { ExitCode::SUCCESS } else { ExitCode::FAILURE };
+    }
     println!(
         "marc-firmware-host-check: {}, f32, golden two-arm bundle ({} B)",
         std::env::consts::ARCH,
@@ -40,9 +94,10 @@ fn main() -> ExitCode {
         }
     };
     let hash = golden::run(&mut controller, &left);
+    let replayed = replays(None);
     println!("cycles: {}", golden::CYCLES);
     println!("hash: {hash:016x}");
-    if hash == golden::EXPECTED_HASH {
+    if hash == golden::EXPECTED_HASH && replayed {
         println!("hash matches the expected {:016x}", golden::EXPECTED_HASH);
         ExitCode::SUCCESS
     } else {
