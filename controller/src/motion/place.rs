@@ -99,8 +99,30 @@ pub enum Upright {
     SmallestTurn,
 }
 
-/// Where an arm's place motion is.
+/// Most above-target candidates solved in one cycle (one IK solve each, from wherever the
+/// arm is: about 150k Thumb-2 instructions at opt-level "s"); the search goes on next cycle,
+/// the arm holding meanwhile (controller/firmware/README.md, "Cycle budget").
+pub const ABOVE_TARGET_SOLVES_PER_CYCLE: u8 = 1;
+
+/// The best above-target move found so far: the slowest joint's time, the goal above the
+/// target, its joint angles.
+pub type AboveBest = Option<(f32, Pose<f32>, [f32; ARM_DOF])>;
+
+/// Which candidates an above-target search goes through.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AboveSearch {
+    /// From a wrist near its singularity: the line as chosen turned about the vertical; the
+    /// searched line's candidate `then` is checked when none qualifies.
+    FromSingularWrist {
+        /// The searched line's candidate checked after it.
+        then: u8,
+    },
+    /// No place line could be followed: every searched candidate.
+    NoLine,
+}
+
+/// Where an arm's place motion is.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PlaceStage {
     /// On the place line (or not placing).
     Line,
@@ -114,10 +136,20 @@ pub enum PlaceStage {
         /// Whether the detour may still be taken.
         detour: bool,
     },
+    /// Holding while the above-target candidates from `next` on are solved (next cycle),
+    /// [`ABOVE_TARGET_SOLVES_PER_CYCLE`] a cycle, `best` the best so far.
+    Above {
+        /// Which candidates.
+        search: AboveSearch,
+        /// The candidate solved next.
+        next: u8,
+        /// The best move so far.
+        best: AboveBest,
+    },
 }
 
 /// An arm's place motion: its stage and the times it started again.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placing {
     /// Where it is.
     pub stage: PlaceStage,
@@ -168,6 +200,11 @@ impl Placing {
                 (0, false)
             }
             PlaceStage::Check { next, detour } => (next, detour),
+            PlaceStage::Above { search, next, best } => {
+                let (next, stage) = place_line_resumed(m, view, side, job, Some((search, next, best)));
+                self.stage = stage;
+                return Some(next);
+            }
             _ => return None,
         };
         let (next, stage) = place_line(m, view, side, job, detour, candidate);
@@ -239,6 +276,37 @@ fn place_line(
     detour: bool,
     candidate: u8,
 ) -> (IkLine, PlaceStage) {
+    place_line_with(m, view, side, job, detour, candidate, None)
+}
+
+/// [`place_line`] going on with an above-target search under way (`above`: which, the next
+/// candidate, the best so far).
+fn place_line_resumed(
+    m: &MotionLimits<'_>,
+    view: &CycleView<'_>,
+    side: Side,
+    job: PlaceJob<'_>,
+    above: Option<(AboveSearch, u8, AboveBest)>,
+) -> (IkLine, PlaceStage) {
+    // An exhausted singular-wrist search goes on with the searched line's next candidate; a
+    // no-line search ends with the line as chosen.
+    let candidate = match above {
+        Some((AboveSearch::FromSingularWrist { then }, ..)) => then,
+        _ => PLACE_CANDIDATES,
+    };
+    place_line_with(m, view, side, job, true, candidate, above)
+}
+
+/// [`place_line`], with an above-target search under way where `resume` says so.
+fn place_line_with(
+    m: &MotionLimits<'_>,
+    view: &CycleView<'_>,
+    side: Side,
+    job: PlaceJob<'_>,
+    detour: bool,
+    candidate: u8,
+    resume: Option<(AboveSearch, u8, AboveBest)>,
+) -> (IkLine, PlaceStage) {
     let f = view.frame.get();
     let tip = side.of(&view.tips);
     let target = *side.of(&view.targets);
@@ -282,13 +350,27 @@ fn place_line(
     };
     let mut goal = goal_for(&correction);
     let [.., q6, _] = *side.of(&f.arm_q);
-    if style.detour_from_singular_wrist && detour && libm::fabsf(q6) < PLACE_WRIST_SINGULAR_RAD {
+    let singular_search = match resume {
+        Some((AboveSearch::FromSingularWrist { .. }, next, best)) => Some((next, best)),
+        Some(_) => None,
+        None if style.detour_from_singular_wrist && detour && libm::fabsf(q6) < PLACE_WRIST_SINGULAR_RAD => {
+            Some((0, None))
+        }
+        None => None,
+    };
+    if let Some((from, best)) = singular_search {
         let goal_at = |c: u8| {
             let &yaw = PLACE_YAW_CANDIDATES_RAD.get(usize::from(c))?;
             Some(goal_for(&(Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * correction)))
         };
-        if let Some(over) = above_target_move(m, view, side, &goal_at) {
-            return (over, PlaceStage::AboveTarget);
+        match above_target_move(m, view, side, &goal_at, from, best) {
+            AboveProgress::Found(over) => return (over, PlaceStage::AboveTarget),
+            AboveProgress::Searching(next, best) => {
+                let search = AboveSearch::FromSingularWrist { then: candidate };
+                let stage = PlaceStage::Above { search, next, best };
+                return (IkLine::hold_stage(tip, m), stage);
+            }
+            AboveProgress::NoneQualifies => {}
         }
     }
     if style.search {
@@ -306,22 +388,32 @@ fn place_line(
             let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
             Some(goal_for(&(turn * up)))
         };
-        match goal_of(candidate) {
-            Some(g) if followable(m, side, side.of(&f.arm_q), tip, &g) => goal = g,
+        let no_line_search = match resume {
+            Some((AboveSearch::NoLine, next, best)) => Some((next, best)),
+            _ => None,
+        };
+        match (goal_of(candidate), no_line_search) {
+            (Some(g), None) if followable(m, side, side.of(&f.arm_q), tip, &g) => goal = g,
             // Checked next cycle; the arm holds where it is meanwhile.
-            Some(_) => {
+            (Some(_), None) => {
                 let stage = PlaceStage::Check { next: candidate.saturating_add(1), detour };
                 return (IkLine::hold_stage(tip, m), stage);
             }
             // None can be followed: a joint-space move to above the target, the object
-            // upright, then the line down.
-            None if detour => {
-                if let Some(over) = above_target_move(m, view, side, &goal_of) {
-                    return (over, PlaceStage::AboveTarget);
+            // upright, then the line down (searched over cycles, the arm holding).
+            (None, _) | (_, Some(_)) if detour => {
+                let (from, best) = no_line_search.unwrap_or((0, None));
+                match above_target_move(m, view, side, &goal_of, from, best) {
+                    AboveProgress::Found(over) => return (over, PlaceStage::AboveTarget),
+                    AboveProgress::Searching(next, best) => {
+                        let stage = PlaceStage::Above { search: AboveSearch::NoLine, next, best };
+                        return (IkLine::hold_stage(tip, m), stage);
+                    }
+                    AboveProgress::NoneQualifies => {}
                 }
             }
             // Nor that: the line as chosen.
-            None => {}
+            _ => {}
         }
     }
     (IkLine::new(*tip, goal, m.ik_speed_m_s, style.turn_speed_rad_s, m.dt), PlaceStage::Line)
@@ -331,19 +423,28 @@ fn place_line(
 /// of the candidate goals `goal_at(0)`, `goal_at(1)`, … (at most [`PLACE_CANDIDATES`], up to
 /// the first `None`) the one the joints reach soonest with the wrist away from its singularity
 /// there and every joint inside the filter's joint margin (or no deeper than now). `None` when
-/// no candidate qualifies. One IK solve per candidate, in the cycle the move is chosen.
+/// no candidate qualifies. One IK solve per candidate, [`ABOVE_TARGET_SOLVES_PER_CYCLE`] a
+/// cycle: this cycle's go on from candidate `from` with `best` the best of the earlier ones
+/// (each solved from where the arm was then; the arm holds meanwhile, so about the same place).
 fn above_target_move(
     m: &MotionLimits<'_>,
     view: &CycleView<'_>,
     side: Side,
     goal_at: &dyn Fn(u8) -> Option<Pose<f32>>,
-) -> Option<IkLine> {
+    from: u8,
+    mut best: AboveBest,
+) -> AboveProgress {
     let arm = side.of(m.arms);
     let q = side.of(&view.frame.get().arm_q);
     let tip = side.of(&view.tips);
     let vmax = arm.speed_limits();
-    let mut best: Option<(f32, Pose<f32>, [f32; ARM_DOF])> = None;
-    for mut above in (0..PLACE_CANDIDATES).map_while(goal_at) {
+    let upto = from.saturating_add(ABOVE_TARGET_SOLVES_PER_CYCLE).min(PLACE_CANDIDATES);
+    let mut exhausted = false;
+    for c in from..upto {
+        let Some(mut above) = goal_at(c) else {
+            exhausted = true;
+            break;
+        };
         above.translation.vector.z += PLACE_ABOVE_TARGET_M;
         let Ok(sol) = arm.solve_nearest(&above, marc_ik::ToolFrame::Fingertips, q) else { continue };
         let [.., q6, _] = sol.q;
@@ -364,9 +465,22 @@ fn above_target_move(
             best = Some((time, above, sol.q));
         }
     }
-    let (_, above, q_above) = best?;
+    if !exhausted && upto < PLACE_CANDIDATES && goal_at(upto).is_some() {
+        return AboveProgress::Searching(upto, best);
+    }
+    let Some((_, above, q_above)) = best else { return AboveProgress::NoneQualifies };
     let over = IkLine::joint_move(*tip, above, *q, q_above, vmax, PLACE_ABOVE_TARGET_SPEED_FRACTION, m.dt);
-    Some(over.as_stage())
+    AboveProgress::Found(over.as_stage())
+}
+
+/// Where an above-target search stands after this cycle's candidates.
+enum AboveProgress {
+    /// The move to the best candidate.
+    Found(IkLine),
+    /// More candidates from this one on next cycle; the best so far.
+    Searching(u8, AboveBest),
+    /// Every candidate solved, none qualifies.
+    NoneQualifies,
 }
 
 #[cfg(test)]
