@@ -297,7 +297,10 @@ fn place_line_resumed(
     place_line_with(m, view, side, job, true, candidate, above)
 }
 
-/// [`place_line`], with an above-target search under way where `resume` says so.
+/// [`place_line`], with an above-target search under way where `resume` says so. Not inlined:
+/// one copy for its two callers (3.4 KB of Thumb-2 at opt-level "s"; inlined in both, the
+/// firmware grew past 256 KiB with task 4's bundle).
+#[inline(never)]
 fn place_line_with(
     m: &MotionLimits<'_>,
     view: &CycleView<'_>,

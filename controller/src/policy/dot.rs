@@ -51,8 +51,10 @@ impl Partial {
     pub(crate) const ZERO: Self = Self { lanes: [0.0; LANES], tail: 0.0 };
 }
 
-/// The partial sums of `w · x` (equal lengths: callers guarantee it, [`dot`] truncates).
-#[inline(always)]
+/// The partial sums of `w · x` (equal lengths: callers guarantee it, [`dot`] truncates). Not
+/// inlined: one copy of the unrolled loop for every layer (inlined into each, the firmware
+/// grew about 1 KB at opt-level "s").
+#[inline(never)]
 pub(crate) fn partial<W: Weight>(w: &[W], x: &[f32]) -> Partial {
     let (w_lanes, w_tail) = w.as_chunks::<LANES>();
     let (x_lanes, x_tail) = x.as_chunks::<LANES>();

@@ -36,7 +36,7 @@ const SYST_RELOAD: u32 = 0x00FF_FFFF;
 const GOAL: u32 = 250_000;
 
 /// The four tasks. Each budget is the measured worst cycle with about 5 % to spare (README,
-/// "Cycle budget": 859,080 / 1,406,400 / 807,560 / 1,211,680 instructions), so that the worst
+/// "Cycle budget": 859,560 / 574,280 / 760,600 / 998,480 instructions), so that the worst
 /// case cannot creep back; lower it when a change lowers the worst cycle.
 static CASES: [Case; 4] = [
     Case {
@@ -49,19 +49,19 @@ static CASES: [Case; 4] = [
         task: "beam-plate",
         bundle: include_bytes!("../../../../policy-export/bundles/beam-plate.bundle"),
         frames: include_bytes!("../../streams/beam-plate.frames"),
-        budget: 1_480_000,
+        budget: 610_000,
     },
     Case {
         task: "bolt-handover",
         bundle: include_bytes!("../../../../policy-export/bundles/bolt-handover.bundle"),
         frames: include_bytes!("../../streams/bolt-handover.frames"),
-        budget: 850_000,
+        budget: 800_000,
     },
     Case {
         task: "box-transport",
         bundle: include_bytes!("../../../../policy-export/bundles/box-transport.bundle"),
         frames: include_bytes!("../../streams/box-transport.frames"),
-        budget: 1_280_000,
+        budget: 1_050_000,
     },
 ];
 
