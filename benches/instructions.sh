@@ -6,6 +6,8 @@
 #   bash benches/instructions.sh            # all parts, N = 2000
 #   N=500 bash benches/instructions.sh box  # one part
 #   bash benches/instructions.sh --filter   # the safety filter's crowded case (filter, assembly, solve)
+#   N=1 bash benches/instructions.sh replay-box-transport   # a task's recorded episodes, whole
+#                                           # (divide by its cycles: controller/firmware/README.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v valgrind >/dev/null || { echo "valgrind is not installed (apt-get install valgrind)" >&2; exit 1; }
