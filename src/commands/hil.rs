@@ -105,7 +105,8 @@ pub struct HilArgs {
     json: Option<PathBuf>,
     /// inproc: record every sensor frame the plant sent, with the episodes' boundaries, into
     /// this file (`marc_controller::replay`'s compact format; the firmware's cycle-budget image
-    /// replays it: controller/firmware/README.md).
+    /// replays it: controller/firmware/README.md); with `--task all`, one file per task,
+    /// FILE.TASK.frames.
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
 }
