@@ -52,10 +52,10 @@ fn evaluate(task: TaskId, fidelity: Fidelity, episodes: u64) -> Tally {
 
 // `marc eval --episodes 30 --mode dynamic` and `--episodes 20 --mode kinematic` (the same seeds
 // and time limit) print these as `command_hash` in their JSON rows.
-const GOLDEN_BOLT_PICK_PLACE_DYNAMIC: u64 = 0xfcc6_2752_b588_7afe;
-const GOLDEN_BOLT_PICK_PLACE_KINEMATIC: u64 = 0x0f83_46e6_dd86_257a;
-const GOLDEN_BEAM_PLATE_DYNAMIC: u64 = 0x98b1_4a02_c86e_ee9c;
-const GOLDEN_BEAM_PLATE_KINEMATIC: u64 = 0xa3aa_fdc9_c0af_990f;
+const GOLDEN_BOLT_PICK_PLACE_DYNAMIC: u64 = 0x44b3_d1ab_12ff_5986;
+const GOLDEN_BOLT_PICK_PLACE_KINEMATIC: u64 = 0xd8b8_bcfc_0a4b_4400;
+const GOLDEN_BEAM_PLATE_DYNAMIC: u64 = 0x416e_dfda_9b38_413d;
+const GOLDEN_BEAM_PLATE_KINEMATIC: u64 = 0x0636_0549_87ae_9937;
 const GOLDEN_BOX_TRANSPORT_DYNAMIC: u64 = 0x672a_5fc5_4f78_63dd;
 const GOLDEN_BOX_TRANSPORT_KINEMATIC: u64 = 0x8c19_4a37_314f_cce5;
 const GOLDEN_BOLT_HANDOVER_DYNAMIC: u64 = 0xb7cb_b667_c1e2_49d3;
@@ -63,7 +63,9 @@ const GOLDEN_BOLT_HANDOVER_KINEMATIC: u64 = 0xaa01_4ee1_e7fa_d317;
 /// The command stream of these seeds, bit for bit: pinned before the controller was split by
 /// task (issue 19), so a refactor that changes any command bit fails here. A change of
 /// behaviour that is meant updates the constant and says why: tasks 1-3 changed when the filter
-/// began to keep each arm's upper arm from its own wrist and hand (same Table 3 figures).
+/// began to keep each arm's upper arm from its own wrist and hand (same Table 3 figures);
+/// tasks 1 and 2 when the above-target search began to solve one candidate a cycle, the arm
+/// holding meanwhile (issue 24: the worst cycle bounded; same Table 3 figures and thresholds).
 fn assert_stream(t: &Tally, golden: u64) {
     assert_eq!(t.command_hash, golden, "command stream hash {:#018x}, pinned {golden:#018x}", t.command_hash);
 }
