@@ -36,7 +36,7 @@ const SYST_RELOAD: u32 = 0x00FF_FFFF;
 const GOAL: u32 = 250_000;
 
 /// The four tasks. Each budget is the measured worst cycle with about 5 % to spare (README,
-/// "Cycle budget": 859,560 / 574,280 / 760,600 / 998,480 instructions), so that the worst
+/// "Cycle budget": 859,560 / 574,280 / 760,600 / 872,880 instructions), so that the worst
 /// case cannot creep back; lower it when a change lowers the worst cycle.
 static CASES: [Case; 4] = [
     Case {
@@ -61,7 +61,7 @@ static CASES: [Case; 4] = [
         task: "box-transport",
         bundle: include_bytes!("../../../../policy-export/bundles/box-transport.bundle"),
         frames: include_bytes!("../../streams/box-transport.frames"),
-        budget: 1_050_000,
+        budget: 920_000,
     },
 ];
 
