@@ -430,17 +430,40 @@ fn base_error(world: &World) -> (f64, f64) {
     (((goal[0] - x).powi(2) + (goal[1] - y).powi(2)).sqrt(), goal[2] - yaw)
 }
 
-/// Where the base should stand so the box is at [`BOX_IN_BASE`], facing it.
+/// Where the base should stand so the box is at [`BOX_IN_BASE`] in the base frame, the base
+/// turned as the box is (its handles then to the left and right; the scene draws the box at
+/// any yaw and names the handles by side, so the turn is at most a quarter).
 fn base_goal(world: &World) -> Option<[f64; 3]> {
-    let i = world.scene().objects.iter().position(|o| o.slot == 0)?;
-    let p = world.objects().get(i)?.pose.translation.vector;
-    Some([p.x - BOX_IN_BASE[0], p.y - BOX_IN_BASE[1], 0.0])
+    base_goal_back(world, 0.0)
 }
+
+/// [`base_goal`] moved `back` m further from the box along its axis.
+fn base_goal_back(world: &World, back: f64) -> Option<[f64; 3]> {
+    let i = world.scene().objects.iter().position(|o| o.slot == 0)?;
+    let pose = world.objects().get(i)?.pose;
+    let p = pose.translation.vector;
+    let yaw = yaw_of(&pose.rotation);
+    let (s, c) = yaw.sin_cos();
+    let [bx, by] = BOX_IN_BASE;
+    let bx = bx + back;
+    Some([p.x - (c * bx - s * by), p.y - (s * bx + c * by), yaw])
+}
+
+/// How far back from its goal the base first goes while it still turns, m: driving straight at
+/// a box turned far from the robot, the turning base's corner met the box and pushed it away
+/// (measured: 11 of 100 dynamic seeds, all with the box turned more than 1.1 rad).
+const BOX_STANDOFF_M: f64 = 0.6;
+/// The base turns towards the box's axis at the standoff until within this, rad.
+const BOX_ALIGNED_RAD: f64 = 0.05;
 
 /// The wheel command that drives the base towards [`base_goal`]: a P-controller on the pose
 /// error (gain 2/s), saturated at 0.45 m/s, stopped once within 5 mm.
 fn drive_to_box(world: &World) -> [f64; 8] {
-    let Some(goal) = base_goal(world) else { return [0.0; 8] };
+    let Some(aligned) = base_goal(world) else { return [0.0; 8] };
+    let turning = (aligned[2] - world.robot().base[2]).abs() > BOX_ALIGNED_RAD;
+    let Some(goal) = (if turning { base_goal_back(world, BOX_STANDOFF_M) } else { Some(aligned) }) else {
+        return [0.0; 8];
+    };
     let [x, y, yaw] = world.robot().base;
     let (ex, ey) = (goal[0] - x, goal[1] - y);
     let (s, c) = yaw.sin_cos();
