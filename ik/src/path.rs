@@ -174,23 +174,100 @@ pub fn nearest_line_followable<T: Real>(
     max_step: T,
     joint_margin: T,
 ) -> bool {
-    let mut previous = *q;
-    let count = T::of(points as f64);
-    (1..=points).all(|k| {
-        let s = T::of(k as f64) / count;
-        let pose_k = interpolate_pose(from, to, s);
-        match arm.solve_nearest(&pose_k, frame, &previous) {
-            Ok(sol) if sol.within_limits && within_margin(arm, q, &sol.q, joint_margin) => {
-                let step = sol.q.iter().zip(previous.iter()).fold(T::zero(), |m, (&a, &b)| {
-                    let d = real::fabs(a - b);
-                    if d > m { d } else { m }
-                });
-                previous = sol.q;
-                step <= max_step
+    let points = u8::try_from(points).unwrap_or(u8::MAX);
+    let mut check = LineCheck::new(q, from, to, points);
+    let limits = CheckLimits { frame, max_step, joint_margin };
+    check.advance(arm, &limits, points) == CheckProgress::Followable
+}
+
+/// What a [`LineCheck`] tests each point against.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CheckLimits<T: Real> {
+    /// The tool frame that follows the line.
+    pub frame: ToolFrame,
+    /// Largest joint step between two points, rad.
+    pub max_step: T,
+    /// The joint margin inside the limits, rad (see [`within_margin`]).
+    pub joint_margin: T,
+}
+
+/// Where a [`LineCheck`] stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CheckProgress {
+    /// Every point passed.
+    Followable,
+    /// A point failed; the check is over.
+    NotFollowable,
+    /// Points are left to solve.
+    Pending,
+}
+
+/// [`nearest_line_followable`] a few points at a time, so that a controller can spread its
+/// IK solves over cycles (one `solve_nearest` is the largest piece of work in a cycle): the
+/// same points, solved in the same order from the same starts, give the same answer bit for bit
+/// however the solves are split.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LineCheck<T: Real> {
+    /// The joints where the check began (the margin rule compares with them).
+    start_q: [T; ARM_DOF],
+    /// The last passed point's solution (the start for the next).
+    previous: [T; ARM_DOF],
+    from: Pose<T>,
+    to: Pose<T>,
+    /// Points solved and passed so far.
+    passed: u8,
+    /// Points in all (the last at `to`).
+    points: u8,
+    /// Whether a point has failed.
+    failed: bool,
+}
+
+impl<T: Real> LineCheck<T> {
+    /// A check of the line from `from` to `to` at `points` points, the arm at `q`.
+    pub fn new(q: &[T; ARM_DOF], from: &Pose<T>, to: &Pose<T>, points: u8) -> Self {
+        LineCheck { start_q: *q, previous: *q, from: *from, to: *to, passed: 0, points, failed: false }
+    }
+
+    /// The line's end.
+    pub fn goal(&self) -> &Pose<T> {
+        &self.to
+    }
+
+    /// Solves up to `solves` more points and says where the check stands. A check that is over
+    /// stays where it ended (no more solves).
+    pub fn advance(&mut self, arm: &ArmModel<T>, limits: &CheckLimits<T>, solves: u8) -> CheckProgress {
+        let count = T::of(f64::from(self.points));
+        let mut left = solves;
+        while !self.failed && self.passed < self.points && left > 0 {
+            left -= 1;
+            let k = self.passed + 1;
+            let pose_k = interpolate_pose(&self.from, &self.to, T::of(f64::from(k)) / count);
+            self.failed = match arm.solve_nearest(&pose_k, limits.frame, &self.previous) {
+                Ok(sol)
+                    if sol.within_limits
+                        && within_margin(arm, &self.start_q, &sol.q, limits.joint_margin) =>
+                {
+                    let step = sol.q.iter().zip(self.previous.iter()).fold(T::zero(), |m, (&a, &b)| {
+                        let d = real::fabs(a - b);
+                        if d > m { d } else { m }
+                    });
+                    self.previous = sol.q;
+                    !(step <= limits.max_step)
+                }
+                _ => true,
+            };
+            if !self.failed {
+                self.passed = k;
             }
-            _ => false,
         }
-    })
+        if self.failed {
+            CheckProgress::NotFollowable
+        } else if self.passed >= self.points {
+            CheckProgress::Followable
+        } else {
+            CheckProgress::Pending
+        }
+    }
 }
 
 /// Every joint of `w` within `arm`'s limits less `joint_margin` (rad), or no deeper into that

@@ -5,7 +5,10 @@ mod common;
 use common::{Rng, left, pose_error};
 use marc_ik::{
     ARM_DOF, Branch, PathError, ToolFrame, cartesian_line,
-    path::{interpolate_pose, nearest_line_followable, turn_angle, within_margin},
+    path::{
+        CheckLimits, CheckProgress, LineCheck, interpolate_pose, nearest_line_followable, turn_angle,
+        within_margin,
+    },
     pose,
 };
 use nalgebra::Vector3;
@@ -141,4 +144,43 @@ fn nearest_line_followable_refuses_jumps_and_going_deeper_into_the_margin() {
         assert!(nearest_line_followable(&arm, &q0, &start, &goal, tip, 6, 1.2, 0.0), "{delta}");
         assert_eq!(within_margin(&arm, &q0, &q1, 0.1), allowed, "{delta}");
     }
+}
+
+#[test]
+fn a_line_check_split_over_cycles_gives_the_one_shot_answer() {
+    let arm = left::<f32>();
+    let tip = ToolFrame::Fingertips;
+    let limits = CheckLimits { frame: tip, max_step: 1.2f32, joint_margin: 0.05 };
+    let mut rng = Rng::new(0x9A7B_0003);
+    let (mut passed, mut refused) = (0, 0);
+    for _ in 0..200 {
+        let q0: [f32; ARM_DOF] = rng.config(&arm);
+        let start = arm.forward(&q0, tip);
+        let dir = start.rotation.matrix() * Vector3::z();
+        let target =
+            pose::pose(start.rotation.matrix() * pose::rot_z(0.4), start.translation.vector + dir * 0.08);
+        let one_shot = nearest_line_followable(&arm, &q0, &start, &target, tip, 6, 1.2, 0.05);
+        for per_cycle in [1u8, 2, 3, 6] {
+            let mut check = LineCheck::new(&q0, &start, &target, 6);
+            let mut cycles = 0;
+            let progress = loop {
+                cycles += 1;
+                let p = check.advance(&arm, &limits, per_cycle);
+                if p != CheckProgress::Pending || cycles > 10 {
+                    break p;
+                }
+            };
+            assert_eq!(progress == CheckProgress::Followable, one_shot, "{per_cycle} a cycle");
+            if one_shot {
+                // Six points, `per_cycle` a cycle.
+                assert_eq!(cycles, 6usize.div_ceil(usize::from(per_cycle)), "{per_cycle} a cycle");
+            }
+            // A check that is over stays over, and solves nothing more.
+            assert_eq!(check.advance(&arm, &limits, per_cycle), progress);
+            assert_eq!(check.goal(), &target);
+        }
+        if one_shot { passed += 1 } else { refused += 1 }
+    }
+    // Both answers occur, so the comparison means something.
+    assert!(passed > 20 && refused > 20, "{passed} followable, {refused} not");
 }

@@ -7,11 +7,12 @@
 use nalgebra::{Rotation3, Vector3};
 
 use crate::cycle::CycleView;
-use crate::motion::check::followable;
+use crate::motion::check;
 use crate::motion::{IkLine, MotionLimits};
 use crate::phase::Side;
 use crate::task::predicates::{axis_of, yaw_of};
 use marc_ik::ARM_DOF;
+use marc_ik::path::{CheckProgress, LineCheck};
 use marc_ik::pose::Pose;
 
 /// Height above its target at which the place line lets an object go, m (it drops onto the
@@ -128,13 +129,16 @@ pub enum PlaceStage {
     Line,
     /// On the joint-space detour to above the target; the place line follows.
     AboveTarget,
-    /// Holding while candidate `next` is checked (next cycle); with `detour`, the joint-space
-    /// detour follows when none passes.
+    /// Holding while candidate `next` is checked (next cycle), a few IK solves a cycle
+    /// ([`check::CHECK_SOLVES_PER_CYCLE`]); with `detour`, the joint-space detour follows when
+    /// none passes.
     Check {
         /// The candidate checked next.
         next: u8,
         /// Whether the detour may still be taken.
         detour: bool,
+        /// Candidate `next`'s check under way (`None`: it starts next cycle).
+        under_way: Option<LineCheck<f32>>,
     },
     /// Holding while the above-target candidates from `next` on are solved (next cycle),
     /// [`ABOVE_TARGET_SOLVES_PER_CYCLE`] a cycle, `best` the best so far.
@@ -199,7 +203,13 @@ impl Placing {
             {
                 (0, false)
             }
-            PlaceStage::Check { next, detour } => (next, detour),
+            PlaceStage::Check { next, detour, under_way: Some(check) } => {
+                let (line, stage) =
+                    place_line_with(m, view, side, job, detour, next, Some(Resume::Check(check)));
+                self.stage = stage;
+                return Some(line);
+            }
+            PlaceStage::Check { next, detour, under_way: None } => (next, detour),
             PlaceStage::Above { search, next, best } => {
                 let (next, stage) = place_line_resumed(m, view, side, job, Some((search, next, best)));
                 self.stage = stage;
@@ -279,6 +289,15 @@ fn place_line(
     place_line_with(m, view, side, job, detour, candidate, None)
 }
 
+/// Work a place line's choice left under way last cycle, taken up again.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Resume {
+    /// An above-target search: which, the next candidate, the best so far.
+    Above(AboveSearch, u8, AboveBest),
+    /// The check of the candidate named beside it.
+    Check(LineCheck<f32>),
+}
+
 /// [`place_line`] going on with an above-target search under way (`above`: which, the next
 /// candidate, the best so far).
 fn place_line_resumed(
@@ -294,7 +313,7 @@ fn place_line_resumed(
         Some((AboveSearch::FromSingularWrist { then }, ..)) => then,
         _ => PLACE_CANDIDATES,
     };
-    place_line_with(m, view, side, job, true, candidate, above)
+    place_line_with(m, view, side, job, true, candidate, above.map(|(s, n, b)| Resume::Above(s, n, b)))
 }
 
 /// [`place_line`], with an above-target search under way where `resume` says so. Not inlined:
@@ -308,7 +327,7 @@ fn place_line_with(
     job: PlaceJob<'_>,
     detour: bool,
     candidate: u8,
-    resume: Option<(AboveSearch, u8, AboveBest)>,
+    resume: Option<Resume>,
 ) -> (IkLine, PlaceStage) {
     let f = view.frame.get();
     let tip = side.of(&view.tips);
@@ -354,7 +373,7 @@ fn place_line_with(
     let mut goal = goal_for(&correction);
     let [.., q6, _] = *side.of(&f.arm_q);
     let singular_search = match resume {
-        Some((AboveSearch::FromSingularWrist { .. }, next, best)) => Some((next, best)),
+        Some(Resume::Above(AboveSearch::FromSingularWrist { .. }, next, best)) => Some((next, best)),
         Some(_) => None,
         None if style.detour_from_singular_wrist && detour && libm::fabsf(q6) < PLACE_WRIST_SINGULAR_RAD => {
             Some((0, None))
@@ -392,15 +411,31 @@ fn place_line_with(
             Some(goal_for(&(turn * up)))
         };
         let no_line_search = match resume {
-            Some((AboveSearch::NoLine, next, best)) => Some((next, best)),
+            Some(Resume::Above(AboveSearch::NoLine, next, best)) => Some((next, best)),
             _ => None,
         };
         match (goal_of(candidate), no_line_search) {
-            (Some(g), None) if followable(m, side, side.of(&f.arm_q), tip, &g) => goal = g,
-            // Checked next cycle; the arm holds where it is meanwhile.
-            (Some(_), None) => {
-                let stage = PlaceStage::Check { next: candidate.saturating_add(1), detour };
-                return (IkLine::hold_stage(tip, m), stage);
+            (Some(g), None) => {
+                // A check under way goes on with the goal it began with (the arm has held
+                // since, the object in its fingers).
+                let mut under_way = match resume {
+                    Some(Resume::Check(c)) => c,
+                    _ => check::start(side.of(&f.arm_q), tip, &g),
+                };
+                let stage = match check::advance(m, side, &mut under_way) {
+                    CheckProgress::Followable => None,
+                    // The next candidate next cycle; the arm holds where it is meanwhile.
+                    CheckProgress::NotFollowable => {
+                        Some(PlaceStage::Check { next: candidate.saturating_add(1), detour, under_way: None })
+                    }
+                    CheckProgress::Pending => {
+                        Some(PlaceStage::Check { next: candidate, detour, under_way: Some(under_way) })
+                    }
+                };
+                match stage {
+                    None => goal = *under_way.goal(),
+                    Some(stage) => return (IkLine::hold_stage(tip, m), stage),
+                }
             }
             // None can be followed: a joint-space move to above the target, the object
             // upright, then the line down (searched over cycles, the arm holding).

@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::cycle::CycleView;
 use crate::frames::{Faults, SensorFrame};
-use crate::motion::check::followable;
+use crate::motion::check;
 use crate::motion::place::{PlaceStyle, PlaceYaw, Placing, Upright};
 use crate::motion::{IkLine, MotionLimits};
 use crate::phase::{ArmState, Phase, Side};
@@ -17,6 +17,7 @@ use crate::task::predicates::{HANDOVER_GRASP_OFFSET_M, RECEIVE_GRASP_OFFSET_M, d
 use crate::task::spec::{
     ArmSpec, BoltHalf, Exchange, GraspPoint, GraspStyle, HeldShape, PhaseRules, TaskSpec,
 };
+use marc_ik::path::{CheckProgress, LineCheck};
 use marc_ik::pose::{Pose, pose};
 use marc_ik::{ARM_DOF, ToolFrame};
 
@@ -101,14 +102,17 @@ pub const SPEC: TaskSpec = TaskSpec {
 };
 
 /// Where the right arm's receive is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum ReceiveStage {
     /// On the receive line (or not receiving).
     Line,
-    /// Holding while candidate `next` is checked.
+    /// Holding while candidate `next` is checked, a few IK solves a cycle
+    /// ([`check::CHECK_SOLVES_PER_CYCLE`]).
     Check {
         /// The candidate checked next.
         next: u8,
+        /// Its check under way (`None`: it starts next cycle).
+        under_way: Option<LineCheck<f32>>,
     },
     /// Rolling the wrist where it is; the receive line follows.
     Roll,
@@ -153,16 +157,16 @@ impl State {
         if arm.phase != Phase::Receive || arm.gripper_closed {
             return;
         }
-        if let ReceiveStage::Check { next } = self.receive {
-            arm.line = Some(self.receive_line(&cx.motion, view, object, next));
+        if let ReceiveStage::Check { next, under_way } = self.receive {
+            arm.line = Some(self.receive_line(&cx.motion, view, object, next, under_way));
         } else if self.receive == ReceiveStage::Roll && line.arrived(&tip, qdot, tol) {
-            arm.line = Some(self.receive_line(&cx.motion, view, object, 0));
+            arm.line = Some(self.receive_line(&cx.motion, view, object, 0, None));
         } else if self.receive == ReceiveStage::Line
             && line.finished(&tip, qdot, tol)
             && distance(&[tip.x, tip.y, tip.z], &object) > RECEIVE_CONFIRM_M
         {
             if self.receive_retries < MAX_RECEIVE_RETRIES {
-                arm.line = Some(self.receive_line(&cx.motion, view, object, 0));
+                arm.line = Some(self.receive_line(&cx.motion, view, object, 0, None));
                 self.receive_retries += 1;
             } else {
                 *faults = faults.union(Faults::IK_FAILED);
@@ -188,6 +192,7 @@ impl State {
         view: &CycleView<'_>,
         point: [f32; 3],
         candidate: u8,
+        under_way: Option<LineCheck<f32>>,
     ) -> IkLine {
         let tip = &view.tips[1];
         let frame = view.frame.get();
@@ -196,11 +201,17 @@ impl State {
         if candidate >= RECEIVE_CANDIDATES {
             return line(receive_goal(tip, frame, point, false));
         }
-        let goal = receive_goal(tip, frame, point, candidate == 1);
-        if followable(m, Side::Right, &frame.arm_q[1], tip, &goal) {
-            return line(goal);
-        }
-        self.receive = ReceiveStage::Check { next: candidate.saturating_add(1) };
+        // A check under way goes on with the goal it began with (the arm has held since).
+        let mut check = under_way.unwrap_or_else(|| {
+            check::start(&frame.arm_q[1], tip, &receive_goal(tip, frame, point, candidate == 1))
+        });
+        self.receive = match check::advance(m, Side::Right, &mut check) {
+            CheckProgress::Followable => return line(*check.goal()),
+            CheckProgress::NotFollowable => {
+                ReceiveStage::Check { next: candidate.saturating_add(1), under_way: None }
+            }
+            CheckProgress::Pending => ReceiveStage::Check { next: candidate, under_way: Some(check) },
+        };
         IkLine::hold_stage(tip, m)
     }
 
@@ -297,7 +308,7 @@ impl TaskHooks for State {
             let object = cx.view.objects[1];
             return Some(match self.receive_roll(&cx.motion, cx.view, object) {
                 Some(roll) => roll,
-                None => self.receive_line(&cx.motion, cx.view, object, 0),
+                None => self.receive_line(&cx.motion, cx.view, object, 0, None),
             });
         }
         common::enter_phase(cx, side, next, &mut self.placing)

@@ -85,11 +85,12 @@ pub struct State {
     closing: bool,
     /// Cycles the base has closed in for.
     closing_cycles: u32,
-    /// This cycle's [`pregrasp`] of each arm in Approach near its handle, as `before_phases`
-    /// found it: the arm entering Grasp in the same cycle starts from it instead of solving the
-    /// same three IK problems again (a pure function of the same cycle view: the same lines).
-    /// Cleared at the start of every cycle's `before_phases`.
-    pregrasp_now: [Option<(IkLine, IkLine)>; 2],
+    /// Each arm's [`pregrasp`] found while both arms are in Approach near their handles: one
+    /// arm's a cycle (three IK solves each; both in one cycle were the task's worst cycles,
+    /// controller/firmware/README.md, "Cycle budget"), the arm that has one holding
+    /// ([`TaskHooks::shape_proposal`]) until the other's is found. The arms entering Grasp start
+    /// from them. Cleared when an arm is no longer near or a pre-grasp is not found.
+    pregrasp_found: [Option<(IkLine, IkLine)>; 2],
 }
 
 impl State {
@@ -99,7 +100,7 @@ impl State {
         pregrasp_q: [None; 2],
         closing: false,
         closing_cycles: 0,
-        pregrasp_now: [None; 2],
+        pregrasp_found: [None; 2],
     };
 }
 
@@ -118,8 +119,6 @@ impl TaskHooks for State {
         // the box away). While the base closes in, the arms have risen off their handles on
         // purpose.
         let mut near = [false; 2];
-        let mut may_start = [false; 2];
-        self.pregrasp_now = [None; 2];
         for side in Side::ALL {
             if side.of(arms).phase != Phase::Approach {
                 continue;
@@ -128,26 +127,30 @@ impl TaskHooks for State {
             *side.of_mut(&mut near) =
                 distance(&view.tip(side), &object) < cx.params.handover_distance_m || self.closing;
         }
-        // Only both arms' starts together count (`both` below): an arm's pre-grasp is solved
-        // only while every arm is near and the arms before it found theirs (each is three IK
-        // solves, and the answer cannot change `both` otherwise).
-        for side in Side::ALL {
-            if !near.iter().all(|&n| n) || !may_start.iter().take(side.index()).all(|&m| m) {
-                break;
-            }
+        // Only both arms' starts together count (`both` below): one arm's pre-grasp a cycle,
+        // the left's first, while every arm is near (the answer cannot change `both`
+        // otherwise); one not found starts the search again.
+        let all_near = near.iter().all(|&n| n);
+        let mut not_found = false;
+        if !all_near {
+            self.pregrasp_found = [None; 2];
+        } else if let Some(side) = Side::ALL.into_iter().find(|s| s.of(&self.pregrasp_found).is_none()) {
             let found = pregrasp(cx, side, side.of(&view.tips), *side.of(&view.objects), side.of(q));
-            *side.of_mut(&mut may_start) = found.is_some();
-            *side.of_mut(&mut self.pregrasp_now) = found;
+            not_found = found.is_none();
+            *side.of_mut(&mut self.pregrasp_found) = found;
+            if not_found {
+                self.pregrasp_found = [None; 2];
+            }
         }
         // Both arms start their grasps together (training grants the lift when both fingertips
         // are near their handles at once; the base stops as soon as one arm leaves Approach).
-        let both = may_start.iter().all(|&m| m) && near.iter().all(|&n| n);
+        let both = all_near && self.pregrasp_found.iter().all(Option::is_some);
         // Both near, a grasp out of reach: the arms rise straight up to the pre-grasp height
         // and hold there, and the base closes in (measured, 100 dynamic seeds: 13 of 15
         // failures never began a grasp, both tips 5-10 cm from their handles with the elbows
         // nearly straight; the policies stretched the arms into the box and pushed it away).
         let approaching = arms.iter().all(|a| a.phase == Phase::Approach);
-        if !both && !self.closing && approaching && near.iter().all(|&n| n) {
+        if not_found && !self.closing && approaching {
             let rise = Side::ALL
                 .map(|side| rise(&cx.motion, side, side.of(&view.tips), *side.of(&view.objects), side.of(q)));
             if let [Some(left), Some(right)] = rise {
@@ -222,7 +225,7 @@ impl TaskHooks for State {
         let view = cx.view;
         let grasp = match next {
             // Found by this cycle's `before_phases` (the arm was in Approach, near), or solved.
-            Phase::Grasp => side.of_mut(&mut self.pregrasp_now).take().or_else(|| {
+            Phase::Grasp => side.of_mut(&mut self.pregrasp_found).take().or_else(|| {
                 let q = side.of(&view.frame.get().arm_q);
                 pregrasp(cx, side, side.of(&view.tips), *side.of(&view.objects), q)
             }),
@@ -278,6 +281,20 @@ impl TaskHooks for State {
         };
         if !driving {
             self.closing = false;
+        }
+    }
+
+    /// An arm whose pre-grasp is found holds while the other arm's is solved: its lines start
+    /// where it was when they were solved.
+    fn shape_proposal(
+        &mut self,
+        _cx: &Context<'_, '_>,
+        _arms: &[ArmState; 2],
+        side: Side,
+        proposal: &mut [f32; ARM_DOF],
+    ) {
+        if side.of(&self.pregrasp_found).is_some() {
+            *proposal = [0.0; ARM_DOF];
         }
     }
 
