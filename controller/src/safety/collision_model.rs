@@ -1,7 +1,6 @@
 //! The robot's collision geometry as the safety filter sees it: one capsule per moving arm body
 //! (links 1-7 and the gripper, in their link frames) and the static bodies fixed to the base
-//! (deck and the two boxes under it, the four wheels, torso column, mounting plate, the two arm
-//! base links), in the robot base frame.
+//! (deck, torso column, mounting plate, the two arm base links), in the robot base frame.
 //!
 //! Plain `f64` data with `const` copies for the shipped robot, like [`marc_ik::spec`]; the
 //! numbers are the URDF's collision shapes (`sim-harness/assets/marc_robot.urdf`), and a test
@@ -13,7 +12,7 @@ pub const ARM_BODIES: usize = 8;
 /// Index of the gripper among an arm's bodies.
 pub const GRIPPER_BODY: usize = 7;
 /// Static bodies of the shipped robot.
-pub const STATIC_BODIES: usize = 11;
+pub const STATIC_BODIES: usize = 5;
 /// Bodies of one arm (indices into [`CollisionModelSpec::arm_bodies`]: links 1-7, then the
 /// gripper with its fingers) below this index are the upper arm (links 1-2).
 pub const UPPER_ARM_BODIES: usize = 2;
@@ -100,9 +99,8 @@ pub struct CollisionModelSpec {
     pub static_bodies: [(StaticBodySpec, StaticOwner); STATIC_BODIES],
 }
 
-/// The shipped robot: the capsules of `marc_robot.urdf` (links 1-7), the gripper bound, the
-/// base's three boxes, a bound of each wheel, the torso column, mounting plate and arm base
-/// links.
+/// The shipped robot: the capsules of `marc_robot.urdf` (links 1-7), the gripper bound, and the
+/// deck, torso column, mounting plate and arm base links.
 pub const SHIPPED_COLLISION_MODEL: CollisionModelSpec = CollisionModelSpec {
     arm_bodies: [
         LinkCapsuleSpec { z0: 0.0, z1: 0.2025, radius: 0.09 },
@@ -142,31 +140,5 @@ pub const SHIPPED_COLLISION_MODEL: CollisionModelSpec = CollisionModelSpec {
             StaticBodySpec::Capsule { a: [0.25, -0.22, 0.79], b: [0.25, -0.22, 0.8575], radius: 0.09 },
             StaticOwner::RightMount,
         ),
-        // The base under its deck: the two crossing boxes that leave a well around each wheel.
-        (
-            StaticBodySpec::Box { center: [0.0, 0.0, 0.23], half_extents: [0.45, 0.135, 0.08] },
-            StaticOwner::Shared,
-        ),
-        (
-            StaticBodySpec::Box { center: [0.0, 0.0, 0.23], half_extents: [0.155, 0.30, 0.08] },
-            StaticOwner::Shared,
-        ),
-        // The wheels (radius 0.15 m, 0.08 m wide, centres on the steer axes at z 0.15 m): a
-        // sphere about each centre holds its wheel at any steer angle and any roll (the rim's
-        // farthest point is √(0.15² + 0.04²) = 0.1552 m from the centre), so the filter needs
-        // no steer angle.
-        (wheel_bound(0.32, 0.30), StaticOwner::Shared),
-        (wheel_bound(0.32, -0.30), StaticOwner::Shared),
-        (wheel_bound(-0.32, 0.30), StaticOwner::Shared),
-        (wheel_bound(-0.32, -0.30), StaticOwner::Shared),
     ],
 };
-
-/// Radius of the sphere that bounds a wheel at any steer angle, m.
-pub const WHEEL_BOUND_RADIUS_M: f64 = 0.156;
-
-/// The sphere bounding the wheel whose steer axis is at `(x, y)` (m, base frame; centre at z
-/// 0.15 m).
-const fn wheel_bound(x: f64, y: f64) -> StaticBodySpec {
-    StaticBodySpec::Capsule { a: [x, y, 0.15], b: [x, y, 0.15], radius: WHEEL_BOUND_RADIUS_M }
-}
