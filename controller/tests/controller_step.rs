@@ -195,7 +195,7 @@ fn the_ik_phase_brings_the_fingertips_to_the_object_then_closes() {
 /// The committed hashes of 10,000 cycles: if the controller's arithmetic changes, these change
 /// (and must be re-committed deliberately). The firmware example computes the same on the
 /// Cortex-M4F.
-const GOLDEN_HASHES: [u64; 2] = [0xce5c_3389_3a3b_e301, 0xcf7e_c27f_8259_3494];
+const GOLDEN_HASHES: [u64; 2] = [0xce5c_3389_3a3b_e301, 0x48e5_6773_5e5e_dbcc];
 
 #[test]
 fn golden_10k_cycle_hash() {

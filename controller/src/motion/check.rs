@@ -10,11 +10,11 @@ use marc_ik::{ARM_DOF, ToolFrame};
 /// Points at which a candidate line is solved (each with `solve_nearest` from the previous
 /// point's solution, as the cycle follows the line) to check it.
 pub const CHECK_WAYPOINTS: u8 = 6;
-/// Points of a check solved in one cycle (one `solve_nearest` each, about 65k-80k Thumb-2
-/// instructions at opt-level "s"): a candidate takes three cycles, the arm holding meanwhile.
-/// All six in one cycle made the worst cycles of tasks 1 and 3 (controller/firmware/README.md,
+/// Points of a check solved in one cycle: a candidate takes six cycles, the arm holding
+/// meanwhile. All six in one cycle made the worst cycles of tasks 1 and 3 (350k-500k Thumb-2
+/// instructions at opt-level "s"); two a cycle still 366k (controller/firmware/README.md,
 /// "Cycle budget").
-pub const CHECK_SOLVES_PER_CYCLE: u8 = 2;
+pub const CHECK_SOLVES_PER_CYCLE: u8 = 1;
 /// Largest joint step between two checked points of a followable line, rad: a wrist that flips
 /// or swings through its singularity (q6 near 0) jumps by more. Measured, task 1, 1,000
 /// dynamic seeds, right placement: 0.5 rad 90 %, 0.8 92 %, 1.2 94 %, 1.6 93 % (docs/tasks.md).

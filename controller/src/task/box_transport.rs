@@ -85,12 +85,13 @@ pub struct State {
     closing: bool,
     /// Cycles the base has closed in for.
     closing_cycles: u32,
-    /// Each arm's [`pregrasp`] found while both arms are in Approach near their handles: one
-    /// arm's a cycle (three IK solves each; both in one cycle were the task's worst cycles,
-    /// controller/firmware/README.md, "Cycle budget"), the arm that has one holding
-    /// ([`TaskHooks::shape_proposal`]) until the other's is found. The arms entering Grasp start
-    /// from them. Cleared when an arm is no longer near or a pre-grasp is not found.
-    pregrasp_found: [Option<(IkLine, IkLine)>; 2],
+    /// Each arm's [`pregrasp`] search while both arms are in Approach near their handles: one
+    /// IK solve a cycle, the left arm's three first (all six in one cycle were the task's worst
+    /// cycles, controller/firmware/README.md, "Cycle budget"), an arm holding
+    /// ([`TaskHooks::shape_proposal`]) from its search's first solve until both are found. The
+    /// arms entering Grasp start from them. Both start again when an arm is no longer near or
+    /// a pre-grasp is not found.
+    pregrasp_search: [PregraspSearch; 2],
 }
 
 impl State {
@@ -100,7 +101,7 @@ impl State {
         pregrasp_q: [None; 2],
         closing: false,
         closing_cycles: 0,
-        pregrasp_found: [None; 2],
+        pregrasp_search: [PregraspSearch::Idle; 2],
     };
 }
 
@@ -133,18 +134,22 @@ impl TaskHooks for State {
         let all_near = near.iter().all(|&n| n);
         let mut not_found = false;
         if !all_near {
-            self.pregrasp_found = [None; 2];
-        } else if let Some(side) = Side::ALL.into_iter().find(|s| s.of(&self.pregrasp_found).is_none()) {
-            let found = pregrasp(cx, side, side.of(&view.tips), *side.of(&view.objects), side.of(q));
-            not_found = found.is_none();
-            *side.of_mut(&mut self.pregrasp_found) = found;
-            if not_found {
-                self.pregrasp_found = [None; 2];
+            self.pregrasp_search = [PregraspSearch::Idle; 2];
+        } else if let Some(side) =
+            Side::ALL.into_iter().find(|s| s.of(&self.pregrasp_search).found().is_none())
+        {
+            let search = *side.of(&self.pregrasp_search);
+            match search.step(cx, side, side.of(&view.tips), *side.of(&view.objects), side.of(q)) {
+                Some(next) => *side.of_mut(&mut self.pregrasp_search) = next,
+                None => {
+                    not_found = true;
+                    self.pregrasp_search = [PregraspSearch::Idle; 2];
+                }
             }
         }
         // Both arms start their grasps together (training grants the lift when both fingertips
         // are near their handles at once; the base stops as soon as one arm leaves Approach).
-        let both = all_near && self.pregrasp_found.iter().all(Option::is_some);
+        let both = all_near && self.pregrasp_search.iter().all(|s| s.found().is_some());
         // Both near, a grasp out of reach: the arms rise straight up to the pre-grasp height
         // and hold there, and the base closes in (measured, 100 dynamic seeds: 13 of 15
         // failures never began a grasp, both tips 5-10 cm from their handles with the elbows
@@ -225,10 +230,12 @@ impl TaskHooks for State {
         let view = cx.view;
         let grasp = match next {
             // Found by this cycle's `before_phases` (the arm was in Approach, near), or solved.
-            Phase::Grasp => side.of_mut(&mut self.pregrasp_found).take().or_else(|| {
-                let q = side.of(&view.frame.get().arm_q);
-                pregrasp(cx, side, side.of(&view.tips), *side.of(&view.objects), q)
-            }),
+            Phase::Grasp => core::mem::replace(side.of_mut(&mut self.pregrasp_search), PregraspSearch::Idle)
+                .found()
+                .or_else(|| {
+                    let q = side.of(&view.frame.get().arm_q);
+                    pregrasp(cx, side, side.of(&view.tips), *side.of(&view.objects), q)
+                }),
             _ => None,
         };
         *side.of_mut(&mut self.pregrasp_q) = grasp.and_then(|(_, over)| over.joints.map(|(_, q_pre)| q_pre));
@@ -284,7 +291,7 @@ impl TaskHooks for State {
         }
     }
 
-    /// An arm whose pre-grasp is found holds while the other arm's is solved: its lines start
+    /// An arm whose pre-grasp search has begun holds until both are found: its lines start
     /// where it was when they were solved.
     fn shape_proposal(
         &mut self,
@@ -293,7 +300,7 @@ impl TaskHooks for State {
         side: Side,
         proposal: &mut [f32; ARM_DOF],
     ) {
-        if side.of(&self.pregrasp_found).is_some() {
+        if !matches!(side.of(&self.pregrasp_search), PregraspSearch::Idle) {
             *proposal = [0.0; ARM_DOF];
         }
     }
@@ -323,20 +330,88 @@ fn pregrasp(
     point: [f32; 3],
     q: &[f32; ARM_DOF],
 ) -> Option<(IkLine, IkLine)> {
-    let m = &cx.motion;
-    let arm = side.of(m.arms);
-    let goal = crate::motion::grasp::grasp_line(m, cx.view, GraspStyle::AcrossBar, tip, point).goal;
-    let height = goal.translation.vector.z + PREGRASP_HEIGHT_M;
-    let mut pre = goal;
-    pre.translation.vector.z = height;
-    let up = rise(m, side, tip, point, q)?;
-    let q_pre = arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
-    let q_goal = arm.solve_nearest(&goal, ToolFrame::Fingertips, &q_pre).ok().filter(|s| s.within_limits)?.q;
-    if libm::fabsf(q_goal[3]) < ELBOW_MARGIN_RAD {
-        return None;
+    let mut search = PregraspSearch::Idle;
+    // Bounded: each step solves one of the three IK problems and moves on, or fails.
+    for _ in 0..PregraspSearch::SOLVES {
+        search = search.step(cx, side, tip, point, q)?;
     }
-    let over = IkLine::joint_move(*tip, pre, *q, q_pre, arm.speed_limits(), PREGRASP_SPEED_FRACTION, m.dt);
-    Some((up, over.as_stage()))
+    search.found()
+}
+
+/// A [`pregrasp`] solved one IK problem a cycle, the arm holding meanwhile: the same solves in
+/// the same order from the same starts as in one cycle.
+#[derive(Clone, Copy, Debug)]
+enum PregraspSearch {
+    /// Not begun.
+    Idle,
+    /// The rise solved ([`rise`]); the poses above the bar and on it.
+    Risen { up: IkLine, pre: Pose<f32>, goal: Pose<f32> },
+    /// The pre-grasp joints solved too.
+    Above { up: IkLine, pre: Pose<f32>, goal: Pose<f32>, q_pre: [f32; ARM_DOF] },
+    /// Found: the rise and the joint move to the pre-grasp.
+    Found(IkLine, IkLine),
+}
+
+impl PregraspSearch {
+    /// IK solves from `Idle` to `Found`.
+    const SOLVES: usize = 3;
+
+    /// The lines, once found.
+    fn found(self) -> Option<(IkLine, IkLine)> {
+        match self {
+            PregraspSearch::Found(up, over) => Some((up, over)),
+            _ => None,
+        }
+    }
+
+    /// The next IK solve of arm `side`'s search (fingertips at `tip`, joints `q`, the bar at
+    /// `point`); `None` when a pose is outside the joint limits or the elbow too straight.
+    fn step(
+        self,
+        cx: &Context<'_, '_>,
+        side: Side,
+        tip: &Pose<f32>,
+        point: [f32; 3],
+        q: &[f32; ARM_DOF],
+    ) -> Option<PregraspSearch> {
+        let m = &cx.motion;
+        let arm = side.of(m.arms);
+        Some(match self {
+            PregraspSearch::Idle => {
+                let goal =
+                    crate::motion::grasp::grasp_line(m, cx.view, GraspStyle::AcrossBar, tip, point).goal;
+                let mut pre = goal;
+                pre.translation.vector.z = goal.translation.vector.z + PREGRASP_HEIGHT_M;
+                PregraspSearch::Risen { up: rise(m, side, tip, point, q)?, pre, goal }
+            }
+            PregraspSearch::Risen { up, pre, goal } => {
+                let q_pre =
+                    arm.solve_nearest(&pre, ToolFrame::Fingertips, q).ok().filter(|s| s.within_limits)?.q;
+                PregraspSearch::Above { up, pre, goal, q_pre }
+            }
+            PregraspSearch::Above { up, pre, goal, q_pre } => {
+                let q_goal = arm
+                    .solve_nearest(&goal, ToolFrame::Fingertips, &q_pre)
+                    .ok()
+                    .filter(|s| s.within_limits)?
+                    .q;
+                if libm::fabsf(q_goal[3]) < ELBOW_MARGIN_RAD {
+                    return None;
+                }
+                let over = IkLine::joint_move(
+                    *tip,
+                    pre,
+                    *q,
+                    q_pre,
+                    arm.speed_limits(),
+                    PREGRASP_SPEED_FRACTION,
+                    m.dt,
+                );
+                PregraspSearch::Found(up, over.as_stage())
+            }
+            found @ PregraspSearch::Found(..) => found,
+        })
+    }
 }
 
 /// The first stage of the grasp of the bar at `point` by arm `side` at `q` with its fingertips

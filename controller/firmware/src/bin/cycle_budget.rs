@@ -36,32 +36,32 @@ const SYST_RELOAD: u32 = 0x00FF_FFFF;
 const GOAL: u32 = 250_000;
 
 /// The four tasks. Each budget is the measured worst cycle with about 5 % to spare (README,
-/// "Cycle budget": 859,560 / 574,280 / 760,600 / 872,880 instructions), so that the worst
+/// "Cycle budget": 558,480 / 573,560 / 716,440 / 672,120 instructions), so that the worst
 /// case cannot creep back; lower it when a change lowers the worst cycle.
 static CASES: [Case; 4] = [
     Case {
         task: "bolt-pick-place",
         bundle: include_bytes!("../../../../policy-export/bundles/bolt-pick-place.bundle"),
         frames: include_bytes!("../../streams/bolt-pick-place.frames"),
-        budget: 900_000,
+        budget: 587_000,
     },
     Case {
         task: "beam-plate",
         bundle: include_bytes!("../../../../policy-export/bundles/beam-plate.bundle"),
         frames: include_bytes!("../../streams/beam-plate.frames"),
-        budget: 610_000,
+        budget: 603_000,
     },
     Case {
         task: "bolt-handover",
         bundle: include_bytes!("../../../../policy-export/bundles/bolt-handover.bundle"),
         frames: include_bytes!("../../streams/bolt-handover.frames"),
-        budget: 800_000,
+        budget: 753_000,
     },
     Case {
         task: "box-transport",
         bundle: include_bytes!("../../../../policy-export/bundles/box-transport.bundle"),
         frames: include_bytes!("../../streams/box-transport.frames"),
-        budget: 920_000,
+        budget: 706_000,
     },
 ];
 
