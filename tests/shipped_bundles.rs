@@ -52,14 +52,14 @@ fn evaluate(task: TaskId, fidelity: Fidelity, episodes: u64) -> Tally {
 
 // `marc eval --episodes 30 --mode dynamic` and `--episodes 20 --mode kinematic` (the same seeds
 // and time limit) print these as `command_hash` in their JSON rows.
-const GOLDEN_BOLT_PICK_PLACE_DYNAMIC: u64 = 0x44b3_d1ab_12ff_5986;
-const GOLDEN_BOLT_PICK_PLACE_KINEMATIC: u64 = 0xd8b8_bcfc_0a4b_4400;
+const GOLDEN_BOLT_PICK_PLACE_DYNAMIC: u64 = 0xf4f0_e259_dbce_9962;
+const GOLDEN_BOLT_PICK_PLACE_KINEMATIC: u64 = 0x9ef4_9f50_f11f_c02f;
 const GOLDEN_BEAM_PLATE_DYNAMIC: u64 = 0x416e_dfda_9b38_413d;
 const GOLDEN_BEAM_PLATE_KINEMATIC: u64 = 0x0636_0549_87ae_9937;
-const GOLDEN_BOX_TRANSPORT_DYNAMIC: u64 = 0xde0b_e1c1_31bc_bd4d;
-const GOLDEN_BOX_TRANSPORT_KINEMATIC: u64 = 0x3c78_5b81_6557_029b;
-const GOLDEN_BOLT_HANDOVER_DYNAMIC: u64 = 0xb7cb_b667_c1e2_49d3;
-const GOLDEN_BOLT_HANDOVER_KINEMATIC: u64 = 0xaa01_4ee1_e7fa_d317;
+const GOLDEN_BOX_TRANSPORT_DYNAMIC: u64 = 0x36e2_8a76_89c7_5d36;
+const GOLDEN_BOX_TRANSPORT_KINEMATIC: u64 = 0xe663_7e5e_4d6e_27e9;
+const GOLDEN_BOLT_HANDOVER_DYNAMIC: u64 = 0x16ec_d6e2_58f0_6764;
+const GOLDEN_BOLT_HANDOVER_KINEMATIC: u64 = 0xae82_7f7d_e73f_6faf;
 /// The command stream of these seeds, bit for bit: pinned before the controller was split by
 /// task (issue 19), so a refactor that changes any command bit fails here. A change of
 /// behaviour that is meant updates the constant and says why: tasks 1-3 changed when the filter

@@ -195,7 +195,7 @@ fn the_ik_phase_brings_the_fingertips_to_the_object_then_closes() {
 /// The committed hashes of 10,000 cycles: if the controller's arithmetic changes, these change
 /// (and must be re-committed deliberately). The firmware example computes the same on the
 /// Cortex-M4F.
-const GOLDEN_HASHES: [u64; 2] = [0xce5c_3389_3a3b_e301, 0x48e5_6773_5e5e_dbcc];
+const GOLDEN_HASHES: [u64; 2] = [0xce5c_3389_3a3b_e301, 0x91d2_3e03_8f27_77c2];
 
 #[test]
 fn golden_10k_cycle_hash() {
@@ -337,15 +337,18 @@ fn box_base_closes_in_on_handles_out_of_reach() {
         assert!(cmd.status.faults.is_empty(), "cycle {k}: {:?}", cmd.status);
         let twist = twist_of(&SHIPPED_WHEELS, &cmd.wheels);
         if grasp_at.is_none() && cmd.status.phases == [Phase::Approach.code(); 2] {
-            assert!(c.box_closing(), "cycle {k}: closing in from the first cycle");
-            // Towards the middle of the handles, without turning.
+            // The pre-grasp search solves one IK problem a cycle, three an arm: it has found
+            // a grasp out of reach within six cycles, and the base waits until then.
+            assert!(c.box_closing() || k < 6, "cycle {k}: closing in within six cycles");
+            // Towards the middle of the handles, without turning (before, the wheel policy
+            // drives the base).
             let [l, r] = frame.targets;
             let (mx, my) = (0.5 * (l[0] + r[0]), 0.5 * (l[1] + r[1]));
             assert!(
-                (twist[0] * my - twist[1] * mx).abs() < 1e-3 && twist[2].abs() < 1e-3,
+                !c.box_closing() || (twist[0] * my - twist[1] * mx).abs() < 1e-3 && twist[2].abs() < 1e-3,
                 "cycle {k}: {twist:?}"
             );
-            if twist[0] > 0.0 {
+            if c.box_closing() && twist[0] > 0.0 {
                 // The base moves only with both fingertips raised above their handles.
                 for ((arm, q), z) in arms.iter().zip(frame.arm_q.iter()).zip(handle_z) {
                     let tip = arm.forward(q, ToolFrame::Fingertips).translation.vector;

@@ -20,7 +20,7 @@ use seeded_rng::Rng;
 /// `controller/tests/controller_step.rs` hashes) and their asserted hashes.
 const GOLDEN: [(&str, u64); 2] = [
     ("golden-bolt-pick-place.bundle", 0xce5c_3389_3a3b_e301),
-    ("golden-box-transport.bundle", 0x48e5_6773_5e5e_dbcc),
+    ("golden-box-transport.bundle", 0x91d2_3e03_8f27_77c2),
 ];
 
 fn bundle(path: &str) -> Vec<u8> {

@@ -88,7 +88,7 @@ pub struct State {
     /// Each arm's [`pregrasp`] search while both arms are in Approach near their handles: one
     /// IK solve a cycle, the left arm's three first (all six in one cycle were the task's worst
     /// cycles, controller/firmware/README.md, "Cycle budget"), an arm holding
-    /// ([`TaskHooks::shape_proposal`]) from its search's first solve until both are found. The
+    /// ([`TaskHooks::shape_proposal`]) from its pre-grasp's last solve until both are found. The
     /// arms entering Grasp start from them. Both start again when an arm is no longer near or
     /// a pre-grasp is not found.
     pregrasp_search: [PregraspSearch; 2],
@@ -291,8 +291,9 @@ impl TaskHooks for State {
         }
     }
 
-    /// An arm whose pre-grasp search has begun holds until both are found: its lines start
-    /// where it was when they were solved.
+    /// An arm whose pre-grasp is found holds until the other's is: its lines start where it
+    /// was then. (Held from its search's first solve on, the arms stood still through every
+    /// search that failed, and two of the first 30 validation seeds ran out of time.)
     fn shape_proposal(
         &mut self,
         _cx: &Context<'_, '_>,
@@ -300,7 +301,7 @@ impl TaskHooks for State {
         side: Side,
         proposal: &mut [f32; ARM_DOF],
     ) {
-        if !matches!(side.of(&self.pregrasp_search), PregraspSearch::Idle) {
+        if side.of(&self.pregrasp_search).found().is_some() {
             *proposal = [0.0; ARM_DOF];
         }
     }
@@ -338,8 +339,9 @@ fn pregrasp(
     search.found()
 }
 
-/// A [`pregrasp`] solved one IK problem a cycle, the arm holding meanwhile: the same solves in
-/// the same order from the same starts as in one cycle.
+/// A [`pregrasp`] solved one IK problem a cycle: the same solves in the same order as in one
+/// cycle, each from the joints of its own cycle (the arm moves on meanwhile, a few mrad a
+/// cycle near its handle, so the lines start a few cycles behind it).
 #[derive(Clone, Copy, Debug)]
 enum PregraspSearch {
     /// Not begun.

@@ -36,7 +36,7 @@ const SYST_RELOAD: u32 = 0x00FF_FFFF;
 const GOAL: u32 = 250_000;
 
 /// The four tasks. Each budget is the measured worst cycle with about 5 % to spare (README,
-/// "Cycle budget": 558,480 / 573,560 / 716,440 / 672,120 instructions), so that the worst
+/// "Cycle budget": 558,480 / 573,560 / 716,440 / 662,040 instructions), so that the worst
 /// case cannot creep back; lower it when a change lowers the worst cycle.
 static CASES: [Case; 4] = [
     Case {
@@ -61,7 +61,7 @@ static CASES: [Case; 4] = [
         task: "box-transport",
         bundle: include_bytes!("../../../../policy-export/bundles/box-transport.bundle"),
         frames: include_bytes!("../../streams/box-transport.frames"),
-        budget: 706_000,
+        budget: 696_000,
     },
 ];
 
