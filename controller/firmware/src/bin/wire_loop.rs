@@ -78,8 +78,11 @@ fn main() -> ! {
     let mut booted = Controller::from_bytes(BUNDLE);
     let controller = match &mut booted {
         Ok(c) => c,
-        Err(e) => {
-            hprintln!("marc wire_loop: boot failed: {}", e);
+        Err(_) => {
+            // Not the error's text: it formats `f32` values, and the float formatting alone
+            // (about 9 KB) kept `wire_loop` with task 4's bundle over 256 KiB. The bundle is
+            // the file it was built with, and the host says why it is refused.
+            hprintln!("marc wire_loop: boot failed: the bundle is refused (`marc inspect` it on the host for why)");
             fail("boot")
         }
     };
