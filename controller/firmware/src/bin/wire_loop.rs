@@ -82,7 +82,9 @@ fn main() -> ! {
             // Not the error's text: it formats `f32` values, and the float formatting alone
             // (about 9 KB) kept `wire_loop` with task 4's bundle over 256 KiB. The bundle is
             // the file it was built with, and the host says why it is refused.
-            hprintln!("marc wire_loop: boot failed: the bundle is refused (`marc inspect` it on the host for why)");
+            hprintln!(
+                "marc wire_loop: boot failed: the bundle is refused (`marc inspect` it on the host for why)"
+            );
             fail("boot")
         }
     };
