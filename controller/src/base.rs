@@ -85,7 +85,7 @@ pub fn wheels_for(
     {
         let (x, y) = (w.position[0] as f32, w.position[1] as f32);
         let (ux, uy) = (vx - omega * y, vy + omega * x);
-        let v = libm::sqrtf(ux * ux + uy * uy);
+        let v = marc_ik::real::sqrt(ux * ux + uy * uy);
         if !(v > 1e-6) {
             *angle = now;
             *speed = 0.0;

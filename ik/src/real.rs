@@ -105,7 +105,7 @@ impl_real!(
     libm::atan2f,
     libm::acosf,
     libm::asinf,
-    libm::sqrtf,
+    sqrtf,
     libm::hypotf,
     libm::fabsf,
     libm::sincosf
@@ -123,6 +123,41 @@ impl_real!(
     libm::fabs,
     libm::sincos
 );
+
+/// `f32` square root: the FPU's `vsqrt.f32` on the Cortex-M4F, libm's elsewhere. Both are
+/// correctly rounded (IEEE 754), so the bits are the same; libm's is integer code on thumbv7em
+/// (its `arch` module has hardware versions for x86 and aarch64 only), tens of instructions
+/// against one.
+#[cfg(all(target_arch = "arm", target_abi = "eabihf"))]
+#[inline]
+#[allow(unsafe_code)]
+fn sqrtf(x: f32) -> f32 {
+    let mut bits = x.to_bits();
+    // SAFETY: the block saves s0, moves the argument in from a core register, takes its square
+    // root with `vsqrt.f32` (eabihf targets have the FPU), moves the result back and restores
+    // s0: no memory the compiler knows of is touched (the save is below the stack pointer,
+    // pushed and popped inside the block) and every register it writes is restored or is the
+    // declared output. Through core registers because the `sreg` operand class needs the
+    // `vfp2` feature, which single-precision thumbv7em-none-eabihf does not name.
+    unsafe {
+        core::arch::asm!(
+            "vpush {{s0}}",
+            "vmov s0, {bits}",
+            "vsqrt.f32 s0, s0",
+            "vmov {bits}, s0",
+            "vpop {{s0}}",
+            bits = inout(reg) bits,
+            options(pure, nomem),
+        );
+    }
+    f32::from_bits(bits)
+}
+
+#[cfg(not(all(target_arch = "arm", target_abi = "eabihf")))]
+#[inline]
+fn sqrtf(x: f32) -> f32 {
+    libm::sqrtf(x)
+}
 
 /// Sine (libm).
 #[inline]
@@ -156,7 +191,8 @@ pub fn acos_clamped<T: Real>(x: T) -> T {
 pub fn asin_clamped<T: Real>(x: T) -> T {
     clamp(x, -T::one(), T::one()).libm_asin()
 }
-/// Square root (libm; correctly rounded, so identical to the hardware instruction).
+/// Square root (correctly rounded: libm's, or the FPU's on the Cortex-M4F for `f32`, the
+/// same bits).
 #[inline]
 pub fn sqrt<T: Real>(x: T) -> T {
     x.libm_sqrt()

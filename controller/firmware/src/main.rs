@@ -128,6 +128,21 @@ fn print_step(name: &str, used: Option<usize>) {
     }
 }
 
+/// Bit patterns [`sqrt_is_libms`] tries, spread evenly over the non-negative finite `f32`
+/// (zero, the subnormals and the normals up to `f32::MAX`), plus the largest.
+const SQRT_SAMPLES: u32 = 1 << 20;
+
+/// Whether `marc_ik::real::sqrt::<f32>` (the FPU's `vsqrt.f32` on this target) gives libm's
+/// software `sqrtf` bit for bit: both are correctly rounded, and the host uses libm's, so the
+/// golden hash's equality rests on it.
+fn sqrt_is_libms() -> bool {
+    let step = f32::MAX.to_bits() / SQRT_SAMPLES;
+    (0..=SQRT_SAMPLES).all(|k| {
+        let x = f32::from_bits(if k == SQRT_SAMPLES { f32::MAX.to_bits() } else { k * step });
+        marc_ik::real::sqrt(x).to_bits() == libm::sqrtf(x).to_bits()
+    })
+}
+
 #[entry]
 fn main() -> ! {
     // SysTick on the core clock, free-running, no interrupt (mps2-an386: 25 MHz; under QEMU's
@@ -197,7 +212,13 @@ fn main() -> ! {
     );
     hprintln!("cycles: {}", golden::CYCLES);
     hprintln!("hash: {:016x}", hash);
-    let ok = hash == golden::EXPECTED_HASH;
+    let sqrt_same = sqrt_is_libms();
+    hprintln!(
+        "sqrt: marc_ik::real::sqrt (vsqrt.f32) {} libm's sqrtf at {} f32 values",
+        if sqrt_same { "equals" } else { "DIFFERS from" },
+        SQRT_SAMPLES
+    );
+    let ok = hash == golden::EXPECTED_HASH && sqrt_same;
     if ok {
         hprintln!("hash matches the host's {:016x}", golden::EXPECTED_HASH);
     } else {

@@ -277,7 +277,7 @@ impl TaskHooks for State {
         let t = |k: usize| frame.targets.get(k).copied().unwrap_or([0.0; 3]);
         let ([lx, ly, _], [rx, ry, _]) = (t(0), t(1));
         let (mx, my) = (0.5 * (lx + rx), 0.5 * (ly + ry));
-        let norm = libm::sqrtf(mx * mx + my * my);
+        let norm = marc_ik::real::sqrt(mx * mx + my * my);
         *wheels = if driving && risen && in_time && norm > 1e-3 {
             self.closing_cycles = self.closing_cycles.saturating_add(1);
             let v = CLOSING_SPEED_M_S / norm;

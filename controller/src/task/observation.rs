@@ -161,16 +161,16 @@ pub fn quaternion_of(r: &Matrix3<f32>) -> [f32; 4] {
     let (m00, m11, m22) = (r[(0, 0)], r[(1, 1)], r[(2, 2)]);
     let trace = m00 + m11 + m22;
     let q = if trace >= m00 && trace >= m11 && trace >= m22 {
-        let s = libm::sqrtf(1.0 + trace) * 2.0;
+        let s = marc_ik::real::sqrt(1.0 + trace) * 2.0;
         [0.25 * s, (r[(2, 1)] - r[(1, 2)]) / s, (r[(0, 2)] - r[(2, 0)]) / s, (r[(1, 0)] - r[(0, 1)]) / s]
     } else if m00 >= m11 && m00 >= m22 {
-        let s = libm::sqrtf(1.0 + m00 - m11 - m22) * 2.0;
+        let s = marc_ik::real::sqrt(1.0 + m00 - m11 - m22) * 2.0;
         [(r[(2, 1)] - r[(1, 2)]) / s, 0.25 * s, (r[(0, 1)] + r[(1, 0)]) / s, (r[(0, 2)] + r[(2, 0)]) / s]
     } else if m11 >= m22 {
-        let s = libm::sqrtf(1.0 + m11 - m00 - m22) * 2.0;
+        let s = marc_ik::real::sqrt(1.0 + m11 - m00 - m22) * 2.0;
         [(r[(0, 2)] - r[(2, 0)]) / s, (r[(0, 1)] + r[(1, 0)]) / s, 0.25 * s, (r[(1, 2)] + r[(2, 1)]) / s]
     } else {
-        let s = libm::sqrtf(1.0 + m22 - m00 - m11) * 2.0;
+        let s = marc_ik::real::sqrt(1.0 + m22 - m00 - m11) * 2.0;
         [(r[(1, 0)] - r[(0, 1)]) / s, (r[(0, 2)] + r[(2, 0)]) / s, (r[(1, 2)] + r[(2, 1)]) / s, 0.25 * s]
     };
     canonical(q)

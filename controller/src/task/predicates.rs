@@ -5,7 +5,7 @@
 /// Distance between two points, m.
 pub fn distance(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    libm::sqrtf(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    marc_ik::real::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
 }
 
 /// The gripper's fingertip centre is within `handover_distance` (m; the paper's 0.10) of the
@@ -20,7 +20,7 @@ pub fn within_reach(fingertips: &[f32; 3], object: &[f32; 3], handover_distance:
 /// A degenerate gripper (palm and fingertips less than 1 mm apart) is never aligned.
 pub fn aligned(palm: &[f32; 3], fingertips: &[f32; 3], object: &[f32; 3], tolerance: f32) -> bool {
     let axis = [fingertips[0] - palm[0], fingertips[1] - palm[1], fingertips[2] - palm[2]];
-    let length = libm::sqrtf(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
+    let length = marc_ik::real::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
     if !(length > 1e-3) {
         return false;
     }
@@ -31,7 +31,7 @@ pub fn aligned(palm: &[f32; 3], fingertips: &[f32; 3], object: &[f32; 3], tolera
         return false;
     }
     let off = [v[0] - along * u[0], v[1] - along * u[1], v[2] - along * u[2]];
-    let off_distance = libm::sqrtf(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]);
+    let off_distance = marc_ik::real::sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]);
     off_distance < tolerance
 }
 
