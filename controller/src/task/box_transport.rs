@@ -367,9 +367,7 @@ impl PregraspSearch {
     }
 
     /// The next IK solve of arm `side`'s search (fingertips at `tip`, joints `q`, the bar at
-    /// `point`); `None` when a pose is outside the joint limits or the elbow too straight. Not
-    /// inlined: one copy for its two callers (`wire_loop` with task 4's bundle must fit 256 KiB).
-    #[inline(never)]
+    /// `point`); `None` when a pose is outside the joint limits or the elbow too straight.
     fn step(
         self,
         cx: &Context<'_, '_>,
